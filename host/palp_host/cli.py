@@ -1,0 +1,31 @@
+"""The palp-host command line: one click group, one module per subcommand in ``palp_host.commands``."""
+from __future__ import annotations
+
+import importlib
+
+import click
+
+from palp_host import __version__
+
+# Each module exposes ``command`` (a click command or group). Listed here, in help order.
+_COMMAND_MODULES = [
+    "run",
+]
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="palp-host")
+def main() -> None:
+    """palp-host: run palpation sessions on a pneumatic Stewart platform or its simulator,
+    log them to MCAP, replay and plot them.
+
+    \b
+    Quick start (no board needed):
+      palp-host run --sim                 a simulated palpation session
+      palp-host info palp-*.mcap          what the log holds
+    """
+
+
+for _name in _COMMAND_MODULES:
+    _mod = importlib.import_module(f"palp_host.commands.{_name}")
+    main.add_command(_mod.command)
