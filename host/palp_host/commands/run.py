@@ -1,9 +1,118 @@
-"""palp-host run: a palpation session (placeholder until the session lands)."""
+"""palp-host run: one palpation session from a scenario, against a board or the simulator."""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import sys
+from pathlib import Path
+
 import click
+
+from palp_host.config import ConfigError
+
+
+def _default_log_path() -> Path:
+    return Path.cwd() / f"palp-{_dt.datetime.now().strftime('%Y%m%d-%H%M%S')}.mcap"
+
+
+def _status_printer(enabled: bool):
+    if not enabled:
+        return None
+    tty = sys.stderr.isatty()
+    last_quarter = [-1]
+
+    def show(s: dict) -> None:
+        contact = "-" if s["contact_mm"] is None else "(" + ", ".join(f"{v:6.1f}" for v in s["contact_mm"]) + ")"
+        kt = "-" if s["k_target"] is None else f"{s['k_target']:.3f}"
+        kr = "-" if s["k_realized"] is None else f"{s['k_realized']:.3f}"
+        line = (f"t={s['t_s']:6.2f}s cycles={s['cycles']} misses={s['deadline_misses']} "
+                f"lost={s['missed_telemetry']} contact={contact} K={kt} Kr={kr} N/mm")
+        if tty:
+            click.echo("\r" + line.ljust(110), nl=False, err=True)
+        else:
+            q = int(4 * s["t_s"] / max(s["duration_s"], 1e-9))
+            if q != last_quarter[0]:
+                last_quarter[0] = q
+                click.echo(line, err=True)
+
+    return show
+
+
+def format_summary(s: dict) -> str:
+    c = s["compute"]
+    fr = s.get("frames", {})
+    lines = [
+        f"session {'OK' if s['ok'] else 'FAILED'}: {s['scenario']} ({s['stop_reason']})",
+        f"  board time {s['simulated_s']:.3f} s (run {s['run_s']:.3f} s) in {s['wall_s']:.2f} s wall"
+        + (f", {s['realtime_factor']:.2f}x real time" if s.get("realtime_factor") else ""),
+        f"  cycles {s['cycles']} at {s['rate_hz']:.1f} Hz (target {s['target_rate_hz']:g} Hz); "
+        f"deadline misses {s['deadline_misses']}, missed telemetry {s['missed_telemetry']}",
+    ]
+    if c["median_us"] is not None:
+        lines.append(f"  host cycle compute: median {c['median_us']:.0f} us, p99 {c['p99_us']:.0f} us, "
+                     f"max {c['max_us']:.0f} us")
+    if fr:
+        lines.append("  frames: " + ", ".join(f"{k} {v}" for k, v in fr.items()))
+    lines.append(f"  contact {100 * s['contact_fraction']:.1f} % of cycles")
+    if s.get("mean_k_target_n_per_mm") is not None:
+        lines.append(f"  stiffness in contact: target {s['mean_k_target_n_per_mm']:.3f} N/mm, "
+                     f"realized {s['mean_k_realized_n_per_mm']:.3f} N/mm (means)")
+    if s["faults"]:
+        lines.append(f"  faults/errors: {len(s['faults'])}")
+        lines += [f"    t={f['t_s']:.3f}s {f['source']}/{f['code']}: {f['text']}" for f in s["faults"][:10]]
+    if s.get("log"):
+        lg = s["log"]
+        lines.append(f"  log {lg['path']} ({lg.get('messages', '?')} messages, dropped {lg.get('dropped', 0)})")
+    return "\n".join(lines)
 
 
 @click.command("run")
-@click.option("--sim", is_flag=True, help="Run against the in-process simulated board.")
-def command(sim: bool) -> None:
-    """Run a palpation session."""
-    raise click.ClickException("PLACEHOLDER: the session is being built")
+@click.option("--sim", is_flag=True, help="Run against the in-process simulated board (firmware + plant).")
+@click.option("--scenario", "scenario_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="Scenario TOML (default: the shipped data/scenarios/default.toml).")
+@click.option("--duration", type=float, help="Run time in seconds after settling (overrides [session]).")
+@click.option("--rate", type=float, help="Host cycle / telemetry rate in Hz (overrides [session]).")
+@click.option("--seed", type=int, help="Plant noise seed (simulation).")
+@click.option("--log", "log_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="MCAP log path (default: ./palp-YYYYmmdd-HHMMSS.mcap).")
+@click.option("--no-log", is_flag=True, help="Do not write a log.")
+@click.option("--live", is_flag=True, help="Serve the session to the Foxglove app on ws://127.0.0.1:8765.")
+@click.option("--pace", is_flag=True, help="Pace a simulated run to the wall clock.")
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@click.option("--quiet", is_flag=True, help="No live status line.")
+@click.option("--interface", help="python-can interface (socketcan, pcan, ...); else python-can's config.")
+@click.option("--channel", help="python-can channel (can0, PCAN_USBBUS1, ...).")
+@click.option("--bitrate", type=int, help="Nominal bitrate (bit/s).")
+@click.option("--fd/--classic", "fd", default=None, help="CAN FD or classic CAN (default: the scenario's).")
+@click.option("--data-bitrate", type=int, help="CAN FD data-phase bitrate (bit/s).")
+def command(sim, scenario_path, duration, rate, seed, log_path, no_log, live, pace, as_json, quiet,
+            interface, channel, bitrate, fd, data_bitrate):
+    """Run a palpation session: handshake, arm, settle, tare, run, disarm, summary.
+
+    \b
+    Examples:
+      palp-host run --sim
+      palp-host run --sim --scenario data/scenarios/seed2_lump.toml --duration 20
+      palp-host run --interface socketcan --channel can0 --fd --data-bitrate 5000000
+      CAN_INTERFACE=pcan CAN_CHANNEL=PCAN_USBBUS1 palp-host run
+
+    Ctrl-C stops safely: the board is disarmed and the log is closed.
+    """
+    from palp_host.runner import RunOptions, run_session
+
+    opts = RunOptions(sim=sim, scenario_path=scenario_path, duration=duration, rate=rate, seed=seed,
+                      log_path=None if no_log else (log_path or _default_log_path()), live=live,
+                      pace=pace, interface=interface, channel=channel, bitrate=bitrate, fd=fd,
+                      data_bitrate=data_bitrate)
+    try:
+        summary = run_session(opts, status=_status_printer(not quiet and not as_json))
+    except ConfigError as exc:
+        raise click.ClickException(str(exc)) from None
+    if not quiet and not as_json and sys.stderr.isatty():
+        click.echo(err=True)
+    if as_json:
+        click.echo(json.dumps(summary, indent=2, default=float))
+    else:
+        click.echo(format_summary(summary))
+    if not summary["ok"]:
+        sys.exit(1)

@@ -1,0 +1,104 @@
+"""Plant-only speed: real-time factor (simulated s per wall s) and cost per 1 kHz step.
+
+Runs the plant alone (no firmware, no host) in lockstep at 1 kHz calls, the way the simulated
+board drives it: read encoders and pressures, write valve counts (a simple per-link P-D loop
+standing in for the firmware, so the platform moves and the finger presses), step 1 ms.
+Cases: servo valve + sphere with a finger press; regulator valve + breast mesh with a slide.
+Target (issue #4): >= 20x real time for the plant alone.
+
+    python benchmarks/bench_plant.py [--quick]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+from palp_host.config import load_rig
+
+import palp_sim
+from palp_sim.config import FingerConfig, FingerSegment
+
+
+def _case(valve: str, surface, script, seconds: float, substep_s: float | None = None) -> dict:
+    rig = load_rig()
+    kw = {"valve": valve}
+    if substep_s is not None:
+        kw["substep_s"] = substep_s
+    cfg = palp_sim.PlantConfig(**kw)
+    plant = palp_sim.Plant(cfg, rig, seed=1, surface=surface, finger=FingerConfig(script=script))
+    plant.finger.start(0.0)
+    enc, pres, valves = [0] * 6, [0] * 12, [2048] * 6
+    q = rig.sensors.encoder_mm_per_count
+    prev = None
+    steps = int(round(seconds * 1000))
+    t0 = time.perf_counter()
+    t_plant = 0.0
+    for _ in range(steps):
+        plant.read_encoders(enc)
+        plant.read_pressures(pres)
+        ell = [e * q for e in enc]
+        if prev is None:
+            prev = ell
+        for i in range(6):
+            if valve == "servo":
+                c = 2048 + 150.0 * (25.0 - ell[i]) - 6.0 * (ell[i] - prev[i]) / 0.001
+            else:
+                c = valves[i] + 2.0 * (25.0 - ell[i]) * 40.0 - 3.0 * (ell[i] - prev[i]) / 0.001
+            valves[i] = min(4095, max(0, int(c)))
+        prev = ell
+        plant.write_valves(valves)
+        s0 = time.perf_counter()
+        plant.step(0.001)
+        t_plant += time.perf_counter() - s0
+    wall = time.perf_counter() - t0
+    return {
+        "valve": valve,
+        "substep_s": cfg.substep_s,
+        "simulated_s": seconds,
+        "step_us": 1e6 * t_plant / steps,
+        "realtime_factor_step": seconds / t_plant,
+        "realtime_factor_with_io": seconds / wall,
+    }
+
+
+def run(quick: bool) -> dict:
+    """Figures: per case µs per 1 ms step and real-time factors (plant alone, with sensor I/O)."""
+    from palp_sim.surfaces import Sphere
+
+    seconds = 2.0 if quick else 10.0
+    press = [FingerSegment(kind="press", point_mm=[-21.4, 37.0, 74.0], force_n=2.0, ramp_s=0.3,
+                           hold_s=0.5, release_s=0.3)]
+    cases = [_case("servo", Sphere(85.4), press, seconds)]
+    if not quick:
+        cases.append(_case("servo", Sphere(85.4), press, seconds, substep_s=0.0005))
+        try:
+            import palp_data
+            from palp_sim.surfaces import from_mesh_file
+
+            mesh = from_mesh_file(palp_data.path("meshes", "breast.stl"), (-40.0, -50.0, 0.0))
+            slide = [FingerSegment(kind="slide", points_mm=[[-30.0, 0.0], [30.0, 0.0]], force_n=1.0,
+                                   speed_mm_s=20.0)]
+            cases.append(_case("regulator", mesh, slide, seconds))
+        except Exception as exc:  # the mesh is optional for the figure
+            cases.append({"valve": "regulator", "error": str(exc)})
+    return {"target_realtime_factor": 20.0, "cases": cases}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="2 s of simulated time, one case")
+    args = ap.parse_args()
+    out = run(args.quick)
+    for c in out["cases"]:
+        if "error" in c:
+            print(f"{c['valve']:9s}  skipped: {c['error']}")
+            continue
+        print(f"{c['valve']:9s} substep {c['substep_s'] * 1e3:.2f} ms: {c['step_us']:6.1f} us per 1 ms step, "
+              f"{c['realtime_factor_step']:5.1f}x real time (plant alone), "
+              f"{c['realtime_factor_with_io']:5.1f}x with sensor I/O")
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1229 @@
+"""GENERATED from protocol/palpation.xml by python -m palp_tools.gen_protocol. DO NOT EDIT.
+
+Firmware codec for the palp dialect: MicroPython-compatible, allocation-free for integer fields.
+
+    pack_<msg>(buf, off, *fields) -> n   MAVLink-2 payload of <msg> into the preallocated
+                                         bytearray buf at off, trailing zeros truncated (n >= 1);
+                                         arrays are passed as sequences; -1 if buf is too short.
+                                         Values must be in range for their type (CPython raises
+                                         struct.error, MicroPython silently wraps): clamp first.
+    unpack_<msg>(buf, n, out, off=0) -> n used, or -1: fills the preallocated list out with
+                                         every value in XML field order, arrays flattened
+                                         (slot indices below and as <MSG>_<FIELD> constants).
+                                         Bytes past n read as zero (truncation); bytes past the
+                                         message length are ignored.
+    MSG_ID_<MSG>, <MSG>_LEN, <MSG>_MIN_LEN, <MSG>_CRC_EXTRA, <MSG>_NVALUES, CRC_EXTRA, MSG_LEN,
+    MSG_MIN_LEN, MAX_PAYLOAD_LEN, RT_CLASS (real-time message id -> CAN class), crc_extra(id),
+    enum constants, SCHEMA_HASH, PROTOCOL_VERSION, make_id/id_class/id_type/id_node, fd_len.
+
+Allocation: integer fields decode with byte arithmetic (no tuple from unpack_from). On a
+MicroPython board ints >= 2**30 are heap objects: uint32 fields such as t_us stay below that
+because the board counts them modulo 2**30. float, 64-bit and char fields allocate; only
+control-plane messages have them.
+
+SETPOINT6 (id 42000): payload 40 B (min 40), CRC_EXTRA 61
+  pack_setpoint6(buf, off, seq, ref, vel, force_ff, mode, flags) -> nbytes
+  unpack_setpoint6(buf, n, out, off=0) -> nbytes or -1; out has 21 slots:
+  out[0] seq: uint16_t
+  out[1..6] ref: uint16_t[6] um
+  out[7..12] vel: int16_t[6] 10um/s
+  out[13..18] force_ff: int16_t[6] mN
+  out[19] mode: uint8_t
+  out[20] flags: uint8_t
+
+TELEMETRY6 (id 42001): payload 59 B (min 47), CRC_EXTRA 50
+  pack_telemetry6(buf, off, t_us, seq, setpoint_seq, status, link, p1, p2, mode, wrench) -> nbytes
+  unpack_telemetry6(buf, n, out, off=0) -> nbytes or -1; out has 29 slots:
+  out[0] t_us: uint32_t us
+  out[1] seq: uint16_t
+  out[2] setpoint_seq: uint16_t
+  out[3] status: uint16_t
+  out[4..9] link: uint16_t[6] um
+  out[10..15] p1: uint16_t[6] daPa
+  out[16..21] p2: uint16_t[6] daPa
+  out[22] mode: uint8_t
+  out[23..28] wrench: int16_t[6] mN,dNmm (extension)
+
+SETPOINT_LINK (id 42002): payload 8 B (min 8), CRC_EXTRA 87
+  pack_setpoint_link(buf, off, ref, vel, force_ff, seq, link_mode) -> nbytes
+  unpack_setpoint_link(buf, n, out, off=0) -> nbytes or -1; out has 5 slots:
+  out[0] ref: uint16_t um
+  out[1] vel: int16_t 10um/s
+  out[2] force_ff: int16_t mN
+  out[3] seq: uint8_t
+  out[4] link_mode: uint8_t
+
+TELEMETRY_LINK (id 42003): payload 8 B (min 8), CRC_EXTRA 66
+  pack_telemetry_link(buf, off, link, p1, p2, seq, link_mode) -> nbytes
+  unpack_telemetry_link(buf, n, out, off=0) -> nbytes or -1; out has 5 slots:
+  out[0] link: uint16_t um
+  out[1] p1: uint16_t daPa
+  out[2] p2: uint16_t daPa
+  out[3] seq: uint8_t
+  out[4] link_mode: uint8_t
+
+BOARD_STATUS (id 42004): payload 8 B (min 8), CRC_EXTRA 77
+  pack_board_status(buf, off, t_us, status, seq, setpoint_seq) -> nbytes
+  unpack_board_status(buf, n, out, off=0) -> nbytes or -1; out has 4 slots:
+  out[0] t_us: uint32_t us
+  out[1] status: uint16_t
+  out[2] seq: uint8_t
+  out[3] setpoint_seq: uint8_t
+
+WRENCH_HALF (id 42005): payload 8 B (min 8), CRC_EXTRA 251
+  pack_wrench_half(buf, off, value, seq, part) -> nbytes
+  unpack_wrench_half(buf, n, out, off=0) -> nbytes or -1; out has 5 slots:
+  out[0..2] value: int16_t[3] mN,dNmm
+  out[3] seq: uint8_t
+  out[4] part: uint8_t
+
+PALP_HEARTBEAT (id 42100): payload 14 B (min 14), CRC_EXTRA 16
+  pack_palp_heartbeat(buf, off, uptime_ms, status, setpoints_late, signing_rejects, rx_errors, state, mode) -> nbytes
+  unpack_palp_heartbeat(buf, n, out, off=0) -> nbytes or -1; out has 7 slots:
+  out[0] uptime_ms: uint32_t ms
+  out[1] status: uint16_t
+  out[2] setpoints_late: uint16_t
+  out[3] signing_rejects: uint16_t
+  out[4] rx_errors: uint16_t
+  out[5] state: uint8_t
+  out[6] mode: uint8_t
+
+PALP_VERSION (id 42101): payload 28 B (min 28), CRC_EXTRA 3
+  pack_palp_version(buf, off, schema_hash, firmware_version, protocol_version, node, capabilities, board_name) -> nbytes
+  unpack_palp_version(buf, n, out, off=0) -> nbytes or -1; out has 6 slots:
+  out[0] schema_hash: uint32_t
+  out[1] firmware_version: uint32_t
+  out[2] protocol_version: uint16_t
+  out[3] node: uint8_t
+  out[4] capabilities: uint8_t
+  out[5] board_name: char[16]
+
+PALP_PARAM_REQUEST (id 42102): payload 18 B (min 18), CRC_EXTRA 99
+  pack_palp_param_request(buf, off, param_index, param_id) -> nbytes
+  unpack_palp_param_request(buf, n, out, off=0) -> nbytes or -1; out has 2 slots:
+  out[0] param_index: int16_t
+  out[1] param_id: char[16]
+
+PALP_PARAM_VALUE (id 42103): payload 26 B (min 26), CRC_EXTRA 76
+  pack_palp_param_value(buf, off, value, param_count, param_index, param_id, param_type, result) -> nbytes
+  unpack_palp_param_value(buf, n, out, off=0) -> nbytes or -1; out has 6 slots:
+  out[0] value: float
+  out[1] param_count: uint16_t
+  out[2] param_index: uint16_t
+  out[3] param_id: char[16]
+  out[4] param_type: uint8_t
+  out[5] result: uint8_t
+
+PALP_PARAM_SET (id 42104): payload 21 B (min 21), CRC_EXTRA 18
+  pack_palp_param_set(buf, off, value, param_id, param_type) -> nbytes
+  unpack_palp_param_set(buf, n, out, off=0) -> nbytes or -1; out has 3 slots:
+  out[0] value: float
+  out[1] param_id: char[16]
+  out[2] param_type: uint8_t
+
+PALP_COMMAND (id 42105): payload 19 B (min 19), CRC_EXTRA 91
+  pack_palp_command(buf, off, param1, param2, param3, param4, command, request_id) -> nbytes
+  unpack_palp_command(buf, n, out, off=0) -> nbytes or -1; out has 6 slots:
+  out[0] param1: float
+  out[1] param2: float
+  out[2] param3: float
+  out[3] param4: float
+  out[4] command: uint16_t
+  out[5] request_id: uint8_t
+
+PALP_COMMAND_ACK (id 42106): payload 8 B (min 8), CRC_EXTRA 212
+  pack_palp_command_ack(buf, off, result_param, command, result, request_id) -> nbytes
+  unpack_palp_command_ack(buf, n, out, off=0) -> nbytes or -1; out has 4 slots:
+  out[0] result_param: int32_t
+  out[1] command: uint16_t
+  out[2] result: uint8_t
+  out[3] request_id: uint8_t
+
+PALP_FAULT (id 42107): payload 47 B (min 47), CRC_EXTRA 48
+  pack_palp_fault(buf, off, value, code, link, text) -> nbytes
+  unpack_palp_fault(buf, n, out, off=0) -> nbytes or -1; out has 4 slots:
+  out[0] value: float
+  out[1] code: uint16_t
+  out[2] link: uint8_t
+  out[3] text: char[40]
+
+PALP_SETUP_SIGNING (id 42108): payload 40 B (min 40), CRC_EXTRA 50
+  pack_palp_setup_signing(buf, off, initial_timestamp, secret_key) -> nbytes
+  unpack_palp_setup_signing(buf, n, out, off=0) -> nbytes or -1; out has 33 slots:
+  out[0] initial_timestamp: uint64_t 10us
+  out[1..32] secret_key: uint8_t[32]
+
+"""
+import struct
+
+PROTOCOL_VERSION = 1
+SCHEMA_HASH = 0xB21E1A2B
+MAX_PAYLOAD_LEN = 59
+
+# PALP_CMD
+PALP_CMD_ARM = 1
+PALP_CMD_DISARM = 2
+PALP_CMD_CLEAR_FAULT = 3
+PALP_CMD_TARE = 4
+PALP_CMD_CALIBRATE = 5
+PALP_CMD_SET_MODE = 6
+PALP_CMD_REQUEST_VERSION = 7
+PALP_CMD_REBOOT = 8
+PALP_CMD_SAVE_PARAMS = 9
+PALP_CMD_PING = 10
+# PALP_FAULT_CODE
+PALP_FAULT_NONE = 0
+PALP_FAULT_WATCHDOG = 1
+PALP_FAULT_PRESSURE_LIMIT = 2
+PALP_FAULT_POSITION_LIMIT = 3
+PALP_FAULT_SENSOR = 4
+PALP_FAULT_SUPPLY_LOSS = 5
+PALP_FAULT_OVERRUN = 6
+PALP_FAULT_CAN = 7
+PALP_FAULT_CALIBRATION = 8
+PALP_FAULT_INTERNAL = 9
+# PALP_MODE
+PALP_MODE_IDLE = 0
+PALP_MODE_HOLD = 1
+PALP_MODE_FORCE = 2
+PALP_MODE_POSITION = 3
+# PALP_PARAM_TYPE
+PALP_PARAM_TYPE_REAL32 = 1
+PALP_PARAM_TYPE_INT32 = 2
+# PALP_RESULT
+PALP_RESULT_ACCEPTED = 0
+PALP_RESULT_REFUSED = 1
+PALP_RESULT_UNSIGNED = 2
+PALP_RESULT_BAD_SIGNATURE = 3
+PALP_RESULT_FAULT_ACTIVE = 4
+PALP_RESULT_UNKNOWN = 5
+PALP_RESULT_BAD_VALUE = 6
+PALP_RESULT_IN_PROGRESS = 7
+# PALP_SP_FLAG
+PALP_SP_FLAG_CLAMPED = 1
+PALP_SP_FLAG_RESYNC = 2
+# PALP_STATE
+PALP_STATE_BOOT = 0
+PALP_STATE_DISARMED = 1
+PALP_STATE_ARMED = 2
+PALP_STATE_FAULT = 3
+PALP_STATE_CALIBRATING = 4
+# PALP_STATUS
+PALP_STATUS_ARMED = 1
+PALP_STATUS_FAULT_LATCHED = 2
+PALP_STATUS_WATCHDOG = 4
+PALP_STATUS_PRESSURE_LIMIT = 8
+PALP_STATUS_POSITION_LIMIT = 16
+PALP_STATUS_SENSOR_FAULT = 32
+PALP_STATUS_SUPPLY_LOSS = 64
+PALP_STATUS_FT_PRESENT = 128
+PALP_STATUS_SETPOINT_LATE = 256
+PALP_STATUS_SETPOINT_MISSING = 512
+PALP_STATUS_SETPOINT_CLAMPED = 1024
+PALP_STATUS_SIGNING_ACTIVE = 2048
+PALP_STATUS_SETPOINT_REJECTED = 4096
+PALP_STATUS_CALIBRATING = 8192
+
+CRC_EXTRA = {42000: 61, 42001: 50, 42002: 87, 42003: 66, 42004: 77, 42005: 251, 42100: 16, 42101: 3, 42102: 99, 42103: 76, 42104: 18, 42105: 91, 42106: 212, 42107: 48, 42108: 50}
+MSG_LEN = {42000: 40, 42001: 59, 42002: 8, 42003: 8, 42004: 8, 42005: 8, 42100: 14, 42101: 28, 42102: 18, 42103: 26, 42104: 21, 42105: 19, 42106: 8, 42107: 47, 42108: 40}
+MSG_MIN_LEN = {42000: 40, 42001: 47, 42002: 8, 42003: 8, 42004: 8, 42005: 8, 42100: 14, 42101: 28, 42102: 18, 42103: 26, 42104: 21, 42105: 19, 42106: 8, 42107: 47, 42108: 40}
+RT_CLASS = {42000: 1, 42001: 2, 42002: 1, 42003: 2, 42004: 2, 42005: 2}
+
+_Z = bytearray(MAX_PAYLOAD_LEN)  # scratch for zero-padding truncated payloads
+
+# CAN identifiers (protocol/README.md): 29-bit extended ids only.
+#   bits 28..26 class (priority), bits 25..8 message type (MAVLink id; 0 for control plane),
+#   bits 7..0 node (1..254).
+CLASS_EMERGENCY = 0
+CLASS_SETPOINT = 1
+CLASS_TELEMETRY = 2
+CLASS_CTRL_DOWN = 5
+CLASS_CTRL_UP = 6
+CTRL_MSG_TYPE = 0
+ID_MASK = 0x1FFFFFFF
+
+
+def make_id(cls, msg_type, node):
+    return (cls << 26) | (msg_type << 8) | node
+
+
+def id_class(can_id):
+    return (can_id >> 26) & 7
+
+
+def id_type(can_id):
+    return (can_id >> 8) & 0x3FFFF
+
+
+def id_node(can_id):
+    return can_id & 0xFF
+
+
+# CAN FD data lengths: a payload of n bytes travels in fd_len(n) bytes, padded with zeros (which
+# the MAVLink-2 zero-truncation rule reads back as the same values).
+def fd_len(n):
+    if n <= 8:
+        return n
+    if n <= 24:
+        return (n + 3) & ~3
+    if n <= 32:
+        return 32
+    if n <= 48:
+        return 48
+    return 64
+
+
+def crc_extra(msgid):
+    """CRC_EXTRA of msgid, or -1 when the dialect has no such message."""
+    return CRC_EXTRA.get(msgid, -1)
+
+
+def _cstr(b, o, size):
+    # allocates (bytes); only control-plane messages have char fields
+    e = 0
+    while e < size and b[o + e] != 0:
+        e += 1
+    return bytes(b[o:o + e])
+
+
+MSG_ID_SETPOINT6 = 42000
+SETPOINT6_LEN = 40
+SETPOINT6_MIN_LEN = 40
+SETPOINT6_CRC_EXTRA = 61
+SETPOINT6_NVALUES = 21
+SETPOINT6_SEQ = 0
+SETPOINT6_REF = 1
+SETPOINT6_VEL = 7
+SETPOINT6_FORCE_FF = 13
+SETPOINT6_MODE = 19
+SETPOINT6_FLAGS = 20
+
+
+def pack_setpoint6(buf, off, seq, ref, vel, force_ff, mode, flags):
+    """Payload of SETPOINT6 into buf[off:], zero-truncated; returns its length, -1 if buf is short."""
+    if off + 40 > len(buf):
+        return -1
+    struct.pack_into('<H6H6h6hBB', buf, off, seq, ref[0], ref[1], ref[2], ref[3], ref[4], ref[5], vel[0], vel[1], vel[2], vel[3], vel[4], vel[5], force_ff[0], force_ff[1], force_ff[2], force_ff[3], force_ff[4], force_ff[5], mode, flags)
+    n = 40
+    while n > 1 and buf[off + n - 1] == 0:
+        n -= 1
+    return n
+
+
+def unpack_setpoint6(buf, n, out, off=0):
+    """Decode n payload bytes of SETPOINT6 from buf[off:] into out (truncated bytes read as zero).
+
+    Returns the payload bytes used, or -1 when n is 0 or runs past the end of buf.
+    """
+    if n < 1 or off + n > len(buf):
+        return -1
+    if n >= 40:
+        b = buf
+        o = off
+        n = 40
+    else:
+        b = _Z
+        o = 0
+        for i in range(n):
+            b[i] = buf[off + i]
+        for i in range(n, 40):
+            b[i] = 0
+    v = b[o] | (b[o + 1] << 8)
+    out[0] = v
+    v = b[o + 2] | (b[o + 3] << 8)
+    out[1] = v
+    v = b[o + 4] | (b[o + 5] << 8)
+    out[2] = v
+    v = b[o + 6] | (b[o + 7] << 8)
+    out[3] = v
+    v = b[o + 8] | (b[o + 9] << 8)
+    out[4] = v
+    v = b[o + 10] | (b[o + 11] << 8)
+    out[5] = v
+    v = b[o + 12] | (b[o + 13] << 8)
+    out[6] = v
+    v = b[o + 14] | (b[o + 15] << 8)
+    v -= (v & 0x8000) << 1
+    out[7] = v
+    v = b[o + 16] | (b[o + 17] << 8)
+    v -= (v & 0x8000) << 1
+    out[8] = v
+    v = b[o + 18] | (b[o + 19] << 8)
+    v -= (v & 0x8000) << 1
+    out[9] = v
+    v = b[o + 20] | (b[o + 21] << 8)
+    v -= (v & 0x8000) << 1
+    out[10] = v
+    v = b[o + 22] | (b[o + 23] << 8)
+    v -= (v & 0x8000) << 1
+    out[11] = v
+    v = b[o + 24] | (b[o + 25] << 8)
+    v -= (v & 0x8000) << 1
+    out[12] = v
+    v = b[o + 26] | (b[o + 27] << 8)
+    v -= (v & 0x8000) << 1
+    out[13] = v
+    v = b[o + 28] | (b[o + 29] << 8)
+    v -= (v & 0x8000) << 1
+    out[14] = v
+    v = b[o + 30] | (b[o + 31] << 8)
+    v -= (v & 0x8000) << 1
+    out[15] = v
+    v = b[o + 32] | (b[o + 33] << 8)
+    v -= (v & 0x8000) << 1
+    out[16] = v
+    v = b[o + 34] | (b[o + 35] << 8)
+    v -= (v & 0x8000) << 1
+    out[17] = v
+    v = b[o + 36] | (b[o + 37] << 8)
+    v -= (v & 0x8000) << 1
+    out[18] = v
+    v = b[o + 38]
+    out[19] = v
+    v = b[o + 39]
+    out[20] = v
+    return n
+
+MSG_ID_TELEMETRY6 = 42001
+TELEMETRY6_LEN = 59
+TELEMETRY6_MIN_LEN = 47
+TELEMETRY6_CRC_EXTRA = 50
+TELEMETRY6_NVALUES = 29
+TELEMETRY6_T_US = 0
+TELEMETRY6_SEQ = 1
+TELEMETRY6_SETPOINT_SEQ = 2
+TELEMETRY6_STATUS = 3
+TELEMETRY6_LINK = 4
+TELEMETRY6_P1 = 10
+TELEMETRY6_P2 = 16
+TELEMETRY6_MODE = 22
+TELEMETRY6_WRENCH = 23
+
+
+def pack_telemetry6(buf, off, t_us, seq, setpoint_seq, status, link, p1, p2, mode, wrench):
+    """Payload of TELEMETRY6 into buf[off:], zero-truncated; returns its length, -1 if buf is short."""
+    if off + 59 > len(buf):
+        return -1
+    struct.pack_into('<IHHH6H6H6HB6h', buf, off, t_us, seq, setpoint_seq, status, link[0], link[1], link[2], link[3], link[4], link[5], p1[0], p1[1], p1[2], p1[3], p1[4], p1[5], p2[0], p2[1], p2[2], p2[3], p2[4], p2[5], mode, wrench[0], wrench[1], wrench[2], wrench[3], wrench[4], wrench[5])
+    n = 59
+    while n > 1 and buf[off + n - 1] == 0:
+        n -= 1
+    return n
+
+
+def unpack_telemetry6(buf, n, out, off=0):
+    """Decode n payload bytes of TELEMETRY6 from buf[off:] into out (truncated bytes read as zero).
+
+    Returns the payload bytes used, or -1 when n is 0 or runs past the end of buf.
+    """
+    if n < 1 or off + n > len(buf):
+        return -1
+    if n >= 59:
+        b = buf
+        o = off
+        n = 59
+    else:
+        b = _Z
+        o = 0
+        for i in range(n):
+            b[i] = buf[off + i]
+        for i in range(n, 59):
+            b[i] = 0
+    v = b[o] | (b[o + 1] << 8) | (b[o + 2] << 16) | (b[o + 3] << 24)
+    out[0] = v
+    v = b[o + 4] | (b[o + 5] << 8)
+    out[1] = v
+    v = b[o + 6] | (b[o + 7] << 8)
+    out[2] = v
+    v = b[o + 8] | (b[o + 9] << 8)
+    out[3] = v
+    v = b[o + 10] | (b[o + 11] << 8)
+    out[4] = v
+    v = b[o + 12] | (b[o + 13] << 8)
+    out[5] = v
+    v = b[o + 14] | (b[o + 15] << 8)
+    out[6] = v
+    v = b[o + 16] | (b[o + 17] << 8)
+    out[7] = v
+    v = b[o + 18] | (b[o + 19] << 8)
+    out[8] = v
+    v = b[o + 20] | (b[o + 21] << 8)
+    out[9] = v
+    v = b[o + 22] | (b[o + 23] << 8)
+    out[10] = v
+    v = b[o + 24] | (b[o + 25] << 8)
+    out[11] = v
+    v = b[o + 26] | (b[o + 27] << 8)
+    out[12] = v
+    v = b[o + 28] | (b[o + 29] << 8)
+    out[13] = v
+    v = b[o + 30] | (b[o + 31] << 8)
+    out[14] = v
+    v = b[o + 32] | (b[o + 33] << 8)
+    out[15] = v
+    v = b[o + 34] | (b[o + 35] << 8)
+    out[16] = v
+    v = b[o + 36] | (b[o + 37] << 8)
+    out[17] = v
+    v = b[o + 38] | (b[o + 39] << 8)
+    out[18] = v
+    v = b[o + 40] | (b[o + 41] << 8)
+    out[19] = v
+    v = b[o + 42] | (b[o + 43] << 8)
+    out[20] = v
+    v = b[o + 44] | (b[o + 45] << 8)
+    out[21] = v
+    v = b[o + 46]
+    out[22] = v
+    v = b[o + 47] | (b[o + 48] << 8)
+    v -= (v & 0x8000) << 1
+    out[23] = v
+    v = b[o + 49] | (b[o + 50] << 8)
+    v -= (v & 0x8000) << 1
+    out[24] = v
+    v = b[o + 51] | (b[o + 52] << 8)
+    v -= (v & 0x8000) << 1
+    out[25] = v
+    v = b[o + 53] | (b[o + 54] << 8)
+    v -= (v & 0x8000) << 1
+    out[26] = v
+    v = b[o + 55] | (b[o + 56] << 8)
+    v -= (v & 0x8000) << 1
+    out[27] = v
+    v = b[o + 57] | (b[o + 58] << 8)
+    v -= (v & 0x8000) << 1
+    out[28] = v
+    return n
+
+MSG_ID_SETPOINT_LINK = 42002
+SETPOINT_LINK_LEN = 8
+SETPOINT_LINK_MIN_LEN = 8
+SETPOINT_LINK_CRC_EXTRA = 87
+SETPOINT_LINK_NVALUES = 5
+SETPOINT_LINK_REF = 0
+SETPOINT_LINK_VEL = 1
+SETPOINT_LINK_FORCE_FF = 2
+SETPOINT_LINK_SEQ = 3
+SETPOINT_LINK_LINK_MODE = 4
+
+
+def pack_setpoint_link(buf, off, ref, vel, force_ff, seq, link_mode):
+    """Payload of SETPOINT_LINK into buf[off:], zero-truncated; returns its length, -1 if buf is short."""
+    if off + 8 > len(buf):
+        return -1
+    struct.pack_into('<HhhBB', buf, off, ref, vel, force_ff, seq, link_mode)
+    n = 8
+    while n > 1 and buf[off + n - 1] == 0:
+        n -= 1
+    return n
+
+
+def unpack_setpoint_link(buf, n, out, off=0):
+    """Decode n payload bytes of SETPOINT_LINK from buf[off:] into out (truncated bytes read as zero).
+
+    Returns the payload bytes used, or -1 when n is 0 or runs past the end of buf.
+    """
+    if n < 1 or off + n > len(buf):
+        return -1
+    if n >= 8:
+        b = buf
+        o = off
+        n = 8
+    else:
+        b = _Z
+        o = 0
+        for i in range(n):
+            b[i] = buf[off + i]
+        for i in range(n, 8):
+            b[i] = 0
+    v = b[o] | (b[o + 1] << 8)
+    out[0] = v
+    v = b[o + 2] | (b[o + 3] << 8)
+    v -= (v & 0x8000) << 1
+    out[1] = v
+    v = b[o + 4] | (b[o + 5] << 8)
+    v -= (v & 0x8000) << 1
+    out[2] = v
+    v = b[o + 6]
+    out[3] = v
+    v = b[o + 7]
+    out[4] = v
+    return n
+
+MSG_ID_TELEMETRY_LINK = 42003
+TELEMETRY_LINK_LEN = 8
+TELEMETRY_LINK_MIN_LEN = 8
+TELEMETRY_LINK_CRC_EXTRA = 66
+TELEMETRY_LINK_NVALUES = 5
+TELEMETRY_LINK_LINK = 0
+TELEMETRY_LINK_P1 = 1
+TELEMETRY_LINK_P2 = 2
+TELEMETRY_LINK_SEQ = 3
+TELEMETRY_LINK_LINK_MODE = 4
+
+
+def pack_telemetry_link(buf, off, link, p1, p2, seq, link_mode):
+    """Payload of TELEMETRY_LINK into buf[off:], zero-truncated; returns its length, -1 if buf is short."""
+    if off + 8 > len(buf):
+        return -1
+    struct.pack_into('<HHHBB', buf, off, link, p1, p2, seq, link_mode)
+    n = 8
+    while n > 1 and buf[off + n - 1] == 0:
+        n -= 1
+    return n
+
+
+def unpack_telemetry_link(buf, n, out, off=0):
+    """Decode n payload bytes of TELEMETRY_LINK from buf[off:] into out (truncated bytes read as zero).
+
+    Returns the payload bytes used, or -1 when n is 0 or runs past the end of buf.
+    """
+    if n < 1 or off + n > len(buf):
+        return -1
+    if n >= 8:
+        b = buf
+        o = off
+        n = 8
+    else:
+        b = _Z
+        o = 0
+        for i in range(n):
+            b[i] = buf[off + i]
+        for i in range(n, 8):
+            b[i] = 0
+    v = b[o] | (b[o + 1] << 8)
+    out[0] = v
+    v = b[o + 2] | (b[o + 3] << 8)
+    out[1] = v
+    v = b[o + 4] | (b[o + 5] << 8)
+    out[2] = v
+    v = b[o + 6]
+    out[3] = v
+    v = b[o + 7]
+    out[4] = v
+    return n
+
+MSG_ID_BOARD_STATUS = 42004
+BOARD_STATUS_LEN = 8
+BOARD_STATUS_MIN_LEN = 8
+BOARD_STATUS_CRC_EXTRA = 77
+BOARD_STATUS_NVALUES = 4
+BOARD_STATUS_T_US = 0
+BOARD_STATUS_STATUS = 1
+BOARD_STATUS_SEQ = 2
+BOARD_STATUS_SETPOINT_SEQ = 3
+
+
+def pack_board_status(buf, off, t_us, status, seq, setpoint_seq):
+    """Payload of BOARD_STATUS into buf[off:], zero-truncated; returns its length, -1 if buf is short."""
+    if off + 8 > len(buf):
+        return -1
+    struct.pack_into('<IHBB', buf, off, t_us, status, seq, setpoint_seq)
+    n = 8
+    while n > 1 and buf[off + n - 1] == 0:
+        n -= 1
+    return n
+
+
+def unpack_board_status(buf, n, out, off=0):
+    """Decode n payload bytes of BOARD_STATUS from buf[off:] into out (truncated bytes read as zero).
+
+    Returns the payload bytes used, or -1 when n is 0 or runs past the end of buf.
+    """
+    if n < 1 or off + n > len(buf):
+        return -1
+    if n >= 8:
+        b = buf
+        o = off
+        n = 8
+    else:
+        b = _Z
+        o = 0
+        for i in range(n):
+            b[i] = buf[off + i]
+        for i in range(n, 8):
+            b[i] = 0
+    v = b[o] | (b[o + 1] << 8) | (b[o + 2] << 16) | (b[o + 3] << 24)
+    out[0] = v
+    v = b[o + 4] | (b[o + 5] << 8)
+    out[1] = v
+    v = b[o + 6]
+    out[2] = v
+    v = b[o + 7]
+    out[3] = v
+    return n
+
+MSG_ID_WRENCH_HALF = 42005
+WRENCH_HALF_LEN = 8
+WRENCH_HALF_MIN_LEN = 8
+WRENCH_HALF_CRC_EXTRA = 251
+WRENCH_HALF_NVALUES = 5
+WRENCH_HALF_VALUE = 0
+WRENCH_HALF_SEQ = 3
+WRENCH_HALF_PART = 4
+
+
+def pack_wrench_half(buf, off, value, seq, part):
+    """Payload of WRENCH_HALF into buf[off:], zero-truncated; returns its length, -1 if buf is short."""
+    if off + 8 > len(buf):
+        return -1
+    struct.pack_into('<3hBB', buf, off, value[0], value[1], value[2], seq, part)
+    n = 8
+    while n > 1 and buf[off + n - 1] == 0:
+        n -= 1
+    return n
+
+
+def unpack_wrench_half(buf, n, out, off=0):
+    """Decode n payload bytes of WRENCH_HALF from buf[off:] into out (truncated bytes read as zero).
+
+    Returns the payload bytes used, or -1 when n is 0 or runs past the end of buf.
+    """
+    if n < 1 or off + n > len(buf):
+        return -1
+    if n >= 8:
+        b = buf
+        o = off
+        n = 8
+    else:
+        b = _Z
+        o = 0
+        for i in range(n):
+            b[i] = buf[off + i]
+        for i in range(n, 8):
+            b[i] = 0
+    v = b[o] | (b[o + 1] << 8)
+    v -= (v & 0x8000) << 1
+    out[0] = v
+    v = b[o + 2] | (b[o + 3] << 8)
+    v -= (v & 0x8000) << 1
+    out[1] = v
+    v = b[o + 4] | (b[o + 5] << 8)
+    v -= (v & 0x8000) << 1
+    out[2] = v
+    v = b[o + 6]
+    out[3] = v
+    v = b[o + 7]
+    out[4] = v
+    return n
+
+MSG_ID_PALP_HEARTBEAT = 42100
+PALP_HEARTBEAT_LEN = 14
+PALP_HEARTBEAT_MIN_LEN = 14
+PALP_HEARTBEAT_CRC_EXTRA = 16
+PALP_HEARTBEAT_NVALUES = 7
+PALP_HEARTBEAT_UPTIME_MS = 0
+PALP_HEARTBEAT_STATUS = 1
+PALP_HEARTBEAT_SETPOINTS_LATE = 2
+PALP_HEARTBEAT_SIGNING_REJECTS = 3
+PALP_HEARTBEAT_RX_ERRORS = 4
+PALP_HEARTBEAT_STATE = 5
+PALP_HEARTBEAT_MODE = 6
+
+
+def pack_palp_heartbeat(buf, off, uptime_ms, status, setpoints_late, signing_rejects, rx_errors, state, mode):
+    """Payload of PALP_HEARTBEAT into buf[off:], zero-truncated; returns its length, -1 if buf is short."""
+    if off + 14 > len(buf):
+        return -1
+    struct.pack_into('<IHHHHBB', buf, off, uptime_ms, status, setpoints_late, signing_rejects, rx_errors, state, mode)
+    n = 14
+    while n > 1 and buf[off + n - 1] == 0:
+        n -= 1
+    return n
+
+
+def unpack_palp_heartbeat(buf, n, out, off=0):
+    """Decode n payload bytes of PALP_HEARTBEAT from buf[off:] into out (truncated bytes read as zero).
+
+    Returns the payload bytes used, or -1 when n is 0 or runs past the end of buf.
+    """
+    if n < 1 or off + n > len(buf):
+        return -1
+    if n >= 14:
+        b = buf
+        o = off
+        n = 14
+    else:
+        b = _Z
+        o = 0
+        for i in range(n):
+            b[i] = buf[off + i]
+        for i in range(n, 14):
+            b[i] = 0
+    v = b[o] | (b[o + 1] << 8) | (b[o + 2] << 16) | (b[o + 3] << 24)
+    out[0] = v
+    v = b[o + 4] | (b[o + 5] << 8)
+    out[1] = v
+    v = b[o + 6] | (b[o + 7] << 8)
+    out[2] = v
+    v = b[o + 8] | (b[o + 9] << 8)
+    out[3] = v
+    v = b[o + 10] | (b[o + 11] << 8)
+    out[4] = v
+    v = b[o + 12]
+    out[5] = v
+    v = b[o + 13]
+    out[6] = v
+    return n
+
+MSG_ID_PALP_VERSION = 42101
+PALP_VERSION_LEN = 28
+PALP_VERSION_MIN_LEN = 28
+PALP_VERSION_CRC_EXTRA = 3
+PALP_VERSION_NVALUES = 6
+PALP_VERSION_SCHEMA_HASH = 0
+PALP_VERSION_FIRMWARE_VERSION = 1
+PALP_VERSION_PROTOCOL_VERSION = 2
+PALP_VERSION_NODE = 3
+PALP_VERSION_CAPABILITIES = 4
+PALP_VERSION_BOARD_NAME = 5
+
+
+def pack_palp_version(buf, off, schema_hash, firmware_version, protocol_version, node, capabilities, board_name):
+    """Payload of PALP_VERSION into buf[off:], zero-truncated; returns its length, -1 if buf is short."""
+    if off + 28 > len(buf):
+        return -1
+    struct.pack_into('<IIHBB16s', buf, off, schema_hash, firmware_version, protocol_version, node, capabilities, board_name)
+    n = 28
+    while n > 1 and buf[off + n - 1] == 0:
+        n -= 1
+    return n
+
+
+def unpack_palp_version(buf, n, out, off=0):
+    """Decode n payload bytes of PALP_VERSION from buf[off:] into out (truncated bytes read as zero).
+
+    Returns the payload bytes used, or -1 when n is 0 or runs past the end of buf.
+    """
+    if n < 1 or off + n > len(buf):
+        return -1
+    if n >= 28:
+        b = buf
+        o = off
+        n = 28
+    else:
+        b = _Z
+        o = 0
+        for i in range(n):
+            b[i] = buf[off + i]
+        for i in range(n, 28):
+            b[i] = 0
+    v = b[o] | (b[o + 1] << 8) | (b[o + 2] << 16) | (b[o + 3] << 24)
+    out[0] = v
+    v = b[o + 4] | (b[o + 5] << 8) | (b[o + 6] << 16) | (b[o + 7] << 24)
+    out[1] = v
+    v = b[o + 8] | (b[o + 9] << 8)
+    out[2] = v
+    v = b[o + 10]
+    out[3] = v
+    v = b[o + 11]
+    out[4] = v
+    out[5] = _cstr(b, o + 12, 16)
+    return n
+
+MSG_ID_PALP_PARAM_REQUEST = 42102
+PALP_PARAM_REQUEST_LEN = 18
+PALP_PARAM_REQUEST_MIN_LEN = 18
+PALP_PARAM_REQUEST_CRC_EXTRA = 99
+PALP_PARAM_REQUEST_NVALUES = 2
+PALP_PARAM_REQUEST_PARAM_INDEX = 0
+PALP_PARAM_REQUEST_PARAM_ID = 1
+
+
+def pack_palp_param_request(buf, off, param_index, param_id):
+    """Payload of PALP_PARAM_REQUEST into buf[off:], zero-truncated; returns its length, -1 if buf is short."""
+    if off + 18 > len(buf):
+        return -1
+    struct.pack_into('<h16s', buf, off, param_index, param_id)
+    n = 18
+    while n > 1 and buf[off + n - 1] == 0:
+        n -= 1
+    return n
+
+
+def unpack_palp_param_request(buf, n, out, off=0):
+    """Decode n payload bytes of PALP_PARAM_REQUEST from buf[off:] into out (truncated bytes read as zero).
+
+    Returns the payload bytes used, or -1 when n is 0 or runs past the end of buf.
+    """
+    if n < 1 or off + n > len(buf):
+        return -1
+    if n >= 18:
+        b = buf
+        o = off
+        n = 18
+    else:
+        b = _Z
+        o = 0
+        for i in range(n):
+            b[i] = buf[off + i]
+        for i in range(n, 18):
+            b[i] = 0
+    v = b[o] | (b[o + 1] << 8)
+    v -= (v & 0x8000) << 1
+    out[0] = v
+    out[1] = _cstr(b, o + 2, 16)
+    return n
+
+MSG_ID_PALP_PARAM_VALUE = 42103
+PALP_PARAM_VALUE_LEN = 26
+PALP_PARAM_VALUE_MIN_LEN = 26
+PALP_PARAM_VALUE_CRC_EXTRA = 76
+PALP_PARAM_VALUE_NVALUES = 6
+PALP_PARAM_VALUE_VALUE = 0
+PALP_PARAM_VALUE_PARAM_COUNT = 1
+PALP_PARAM_VALUE_PARAM_INDEX = 2
+PALP_PARAM_VALUE_PARAM_ID = 3
+PALP_PARAM_VALUE_PARAM_TYPE = 4
+PALP_PARAM_VALUE_RESULT = 5
+
+
+def pack_palp_param_value(buf, off, value, param_count, param_index, param_id, param_type, result):
+    """Payload of PALP_PARAM_VALUE into buf[off:], zero-truncated; returns its length, -1 if buf is short."""
+    if off + 26 > len(buf):
+        return -1
+    struct.pack_into('<fHH16sBB', buf, off, value, param_count, param_index, param_id, param_type, result)
+    n = 26
+    while n > 1 and buf[off + n - 1] == 0:
+        n -= 1
+    return n
+
+
+def unpack_palp_param_value(buf, n, out, off=0):
+    """Decode n payload bytes of PALP_PARAM_VALUE from buf[off:] into out (truncated bytes read as zero).
+
+    Returns the payload bytes used, or -1 when n is 0 or runs past the end of buf.
+    """
+    if n < 1 or off + n > len(buf):
+        return -1
+    if n >= 26:
+        b = buf
+        o = off
+        n = 26
+    else:
+        b = _Z
+        o = 0
+        for i in range(n):
+            b[i] = buf[off + i]
+        for i in range(n, 26):
+            b[i] = 0
+    v = struct.unpack_from('<f', b, o)[0]
+    out[0] = v
+    v = b[o + 4] | (b[o + 5] << 8)
+    out[1] = v
+    v = b[o + 6] | (b[o + 7] << 8)
+    out[2] = v
+    out[3] = _cstr(b, o + 8, 16)
+    v = b[o + 24]
+    out[4] = v
+    v = b[o + 25]
+    out[5] = v
+    return n
+
+MSG_ID_PALP_PARAM_SET = 42104
+PALP_PARAM_SET_LEN = 21
+PALP_PARAM_SET_MIN_LEN = 21
+PALP_PARAM_SET_CRC_EXTRA = 18
+PALP_PARAM_SET_NVALUES = 3
+PALP_PARAM_SET_VALUE = 0
+PALP_PARAM_SET_PARAM_ID = 1
+PALP_PARAM_SET_PARAM_TYPE = 2
+
+
+def pack_palp_param_set(buf, off, value, param_id, param_type):
+    """Payload of PALP_PARAM_SET into buf[off:], zero-truncated; returns its length, -1 if buf is short."""
+    if off + 21 > len(buf):
+        return -1
+    struct.pack_into('<f16sB', buf, off, value, param_id, param_type)
+    n = 21
+    while n > 1 and buf[off + n - 1] == 0:
+        n -= 1
+    return n
+
+
+def unpack_palp_param_set(buf, n, out, off=0):
+    """Decode n payload bytes of PALP_PARAM_SET from buf[off:] into out (truncated bytes read as zero).
+
+    Returns the payload bytes used, or -1 when n is 0 or runs past the end of buf.
+    """
+    if n < 1 or off + n > len(buf):
+        return -1
+    if n >= 21:
+        b = buf
+        o = off
+        n = 21
+    else:
+        b = _Z
+        o = 0
+        for i in range(n):
+            b[i] = buf[off + i]
+        for i in range(n, 21):
+            b[i] = 0
+    v = struct.unpack_from('<f', b, o)[0]
+    out[0] = v
+    out[1] = _cstr(b, o + 4, 16)
+    v = b[o + 20]
+    out[2] = v
+    return n
+
+MSG_ID_PALP_COMMAND = 42105
+PALP_COMMAND_LEN = 19
+PALP_COMMAND_MIN_LEN = 19
+PALP_COMMAND_CRC_EXTRA = 91
+PALP_COMMAND_NVALUES = 6
+PALP_COMMAND_PARAM1 = 0
+PALP_COMMAND_PARAM2 = 1
+PALP_COMMAND_PARAM3 = 2
+PALP_COMMAND_PARAM4 = 3
+PALP_COMMAND_COMMAND = 4
+PALP_COMMAND_REQUEST_ID = 5
+
+
+def pack_palp_command(buf, off, param1, param2, param3, param4, command, request_id):
+    """Payload of PALP_COMMAND into buf[off:], zero-truncated; returns its length, -1 if buf is short."""
+    if off + 19 > len(buf):
+        return -1
+    struct.pack_into('<ffffHB', buf, off, param1, param2, param3, param4, command, request_id)
+    n = 19
+    while n > 1 and buf[off + n - 1] == 0:
+        n -= 1
+    return n
+
+
+def unpack_palp_command(buf, n, out, off=0):
+    """Decode n payload bytes of PALP_COMMAND from buf[off:] into out (truncated bytes read as zero).
+
+    Returns the payload bytes used, or -1 when n is 0 or runs past the end of buf.
+    """
+    if n < 1 or off + n > len(buf):
+        return -1
+    if n >= 19:
+        b = buf
+        o = off
+        n = 19
+    else:
+        b = _Z
+        o = 0
+        for i in range(n):
+            b[i] = buf[off + i]
+        for i in range(n, 19):
+            b[i] = 0
+    v = struct.unpack_from('<f', b, o)[0]
+    out[0] = v
+    v = struct.unpack_from('<f', b, o + 4)[0]
+    out[1] = v
+    v = struct.unpack_from('<f', b, o + 8)[0]
+    out[2] = v
+    v = struct.unpack_from('<f', b, o + 12)[0]
+    out[3] = v
+    v = b[o + 16] | (b[o + 17] << 8)
+    out[4] = v
+    v = b[o + 18]
+    out[5] = v
+    return n
+
+MSG_ID_PALP_COMMAND_ACK = 42106
+PALP_COMMAND_ACK_LEN = 8
+PALP_COMMAND_ACK_MIN_LEN = 8
+PALP_COMMAND_ACK_CRC_EXTRA = 212
+PALP_COMMAND_ACK_NVALUES = 4
+PALP_COMMAND_ACK_RESULT_PARAM = 0
+PALP_COMMAND_ACK_COMMAND = 1
+PALP_COMMAND_ACK_RESULT = 2
+PALP_COMMAND_ACK_REQUEST_ID = 3
+
+
+def pack_palp_command_ack(buf, off, result_param, command, result, request_id):
+    """Payload of PALP_COMMAND_ACK into buf[off:], zero-truncated; returns its length, -1 if buf is short."""
+    if off + 8 > len(buf):
+        return -1
+    struct.pack_into('<iHBB', buf, off, result_param, command, result, request_id)
+    n = 8
+    while n > 1 and buf[off + n - 1] == 0:
+        n -= 1
+    return n
+
+
+def unpack_palp_command_ack(buf, n, out, off=0):
+    """Decode n payload bytes of PALP_COMMAND_ACK from buf[off:] into out (truncated bytes read as zero).
+
+    Returns the payload bytes used, or -1 when n is 0 or runs past the end of buf.
+    """
+    if n < 1 or off + n > len(buf):
+        return -1
+    if n >= 8:
+        b = buf
+        o = off
+        n = 8
+    else:
+        b = _Z
+        o = 0
+        for i in range(n):
+            b[i] = buf[off + i]
+        for i in range(n, 8):
+            b[i] = 0
+    v = b[o] | (b[o + 1] << 8) | (b[o + 2] << 16) | (b[o + 3] << 24)
+    v -= (v & 0x80000000) << 1
+    out[0] = v
+    v = b[o + 4] | (b[o + 5] << 8)
+    out[1] = v
+    v = b[o + 6]
+    out[2] = v
+    v = b[o + 7]
+    out[3] = v
+    return n
+
+MSG_ID_PALP_FAULT = 42107
+PALP_FAULT_LEN = 47
+PALP_FAULT_MIN_LEN = 47
+PALP_FAULT_CRC_EXTRA = 48
+PALP_FAULT_NVALUES = 4
+PALP_FAULT_VALUE = 0
+PALP_FAULT_CODE = 1
+PALP_FAULT_LINK = 2
+PALP_FAULT_TEXT = 3
+
+
+def pack_palp_fault(buf, off, value, code, link, text):
+    """Payload of PALP_FAULT into buf[off:], zero-truncated; returns its length, -1 if buf is short."""
+    if off + 47 > len(buf):
+        return -1
+    struct.pack_into('<fHB40s', buf, off, value, code, link, text)
+    n = 47
+    while n > 1 and buf[off + n - 1] == 0:
+        n -= 1
+    return n
+
+
+def unpack_palp_fault(buf, n, out, off=0):
+    """Decode n payload bytes of PALP_FAULT from buf[off:] into out (truncated bytes read as zero).
+
+    Returns the payload bytes used, or -1 when n is 0 or runs past the end of buf.
+    """
+    if n < 1 or off + n > len(buf):
+        return -1
+    if n >= 47:
+        b = buf
+        o = off
+        n = 47
+    else:
+        b = _Z
+        o = 0
+        for i in range(n):
+            b[i] = buf[off + i]
+        for i in range(n, 47):
+            b[i] = 0
+    v = struct.unpack_from('<f', b, o)[0]
+    out[0] = v
+    v = b[o + 4] | (b[o + 5] << 8)
+    out[1] = v
+    v = b[o + 6]
+    out[2] = v
+    out[3] = _cstr(b, o + 7, 40)
+    return n
+
+MSG_ID_PALP_SETUP_SIGNING = 42108
+PALP_SETUP_SIGNING_LEN = 40
+PALP_SETUP_SIGNING_MIN_LEN = 40
+PALP_SETUP_SIGNING_CRC_EXTRA = 50
+PALP_SETUP_SIGNING_NVALUES = 33
+PALP_SETUP_SIGNING_INITIAL_TIMESTAMP = 0
+PALP_SETUP_SIGNING_SECRET_KEY = 1
+
+
+def pack_palp_setup_signing(buf, off, initial_timestamp, secret_key):
+    """Payload of PALP_SETUP_SIGNING into buf[off:], zero-truncated; returns its length, -1 if buf is short."""
+    if off + 40 > len(buf):
+        return -1
+    struct.pack_into('<Q32B', buf, off, initial_timestamp, secret_key[0], secret_key[1], secret_key[2], secret_key[3], secret_key[4], secret_key[5], secret_key[6], secret_key[7], secret_key[8], secret_key[9], secret_key[10], secret_key[11], secret_key[12], secret_key[13], secret_key[14], secret_key[15], secret_key[16], secret_key[17], secret_key[18], secret_key[19], secret_key[20], secret_key[21], secret_key[22], secret_key[23], secret_key[24], secret_key[25], secret_key[26], secret_key[27], secret_key[28], secret_key[29], secret_key[30], secret_key[31])
+    n = 40
+    while n > 1 and buf[off + n - 1] == 0:
+        n -= 1
+    return n
+
+
+def unpack_palp_setup_signing(buf, n, out, off=0):
+    """Decode n payload bytes of PALP_SETUP_SIGNING from buf[off:] into out (truncated bytes read as zero).
+
+    Returns the payload bytes used, or -1 when n is 0 or runs past the end of buf.
+    """
+    if n < 1 or off + n > len(buf):
+        return -1
+    if n >= 40:
+        b = buf
+        o = off
+        n = 40
+    else:
+        b = _Z
+        o = 0
+        for i in range(n):
+            b[i] = buf[off + i]
+        for i in range(n, 40):
+            b[i] = 0
+    v = struct.unpack_from('<Q', b, o)[0]
+    out[0] = v
+    v = b[o + 8]
+    out[1] = v
+    v = b[o + 9]
+    out[2] = v
+    v = b[o + 10]
+    out[3] = v
+    v = b[o + 11]
+    out[4] = v
+    v = b[o + 12]
+    out[5] = v
+    v = b[o + 13]
+    out[6] = v
+    v = b[o + 14]
+    out[7] = v
+    v = b[o + 15]
+    out[8] = v
+    v = b[o + 16]
+    out[9] = v
+    v = b[o + 17]
+    out[10] = v
+    v = b[o + 18]
+    out[11] = v
+    v = b[o + 19]
+    out[12] = v
+    v = b[o + 20]
+    out[13] = v
+    v = b[o + 21]
+    out[14] = v
+    v = b[o + 22]
+    out[15] = v
+    v = b[o + 23]
+    out[16] = v
+    v = b[o + 24]
+    out[17] = v
+    v = b[o + 25]
+    out[18] = v
+    v = b[o + 26]
+    out[19] = v
+    v = b[o + 27]
+    out[20] = v
+    v = b[o + 28]
+    out[21] = v
+    v = b[o + 29]
+    out[22] = v
+    v = b[o + 30]
+    out[23] = v
+    v = b[o + 31]
+    out[24] = v
+    v = b[o + 32]
+    out[25] = v
+    v = b[o + 33]
+    out[26] = v
+    v = b[o + 34]
+    out[27] = v
+    v = b[o + 35]
+    out[28] = v
+    v = b[o + 36]
+    out[29] = v
+    v = b[o + 37]
+    out[30] = v
+    v = b[o + 38]
+    out[31] = v
+    v = b[o + 39]
+    out[32] = v
+    return n

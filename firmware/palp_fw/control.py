@@ -1,0 +1,238 @@
+# Per-link control at the tick rate: the force-generation loop of seed 1 Fig. 4 inside a link
+# position servo with velocity and force feed-forward.
+#
+# Everything in the tick is integer fixed point, as a C program on a small MCU would do it,
+# because float arithmetic allocates under MicroPython. Internal units:
+#   position um, velocity um/s, pressure 0.01 kPa gauge, force mN, valve command DAC counts.
+# All products are bounded below 2**30 (MicroPython's small-int range on 32-bit ports) by
+# clamping their operands; the bounds are stated next to each gain in `configure()`.
+#
+# Force loop, servo valve (both chambers): with the valve closed at centre the chamber pressures
+# integrate the valve flow, so near an operating point Fg = p1 A1 - p2 A2 obeys
+#     dFg/dt = r * u' - k_air * dl/dt                          (Eq. 3 combined over both chambers)
+# with u' the opening from centre (counts), r the force rate per count and k_air the air-spring
+# stiffness (the k_v term of Eq. 3: piston velocity is a disturbance on the pressures).
+# The Fig. 4 controller inverts this nominal model:
+#     u' = (Fref - Fg) / (r T_pn) + (k_air / r) dl/dt + integral
+# so that Fg follows Fref with time constant T_pn and the velocity disturbance is cancelled by
+# feed-forward; the integral absorbs the leakage term (-p/T_p of Eq. 3) and the model mismatch.
+#
+# Force loop, pressure regulator on the head side, rod side at constant pressure: the static
+# inverse p1_set = (Fref + p2 A2) / A1 is exact, a PI on the force error corrects the
+# regulator's droop and friction.
+#
+# Position servo: Fref = F_ff + kp (l_ref - l) + kd (v_ff - v) + ki * integral(l_ref - l),
+# stiff enough (tens of rad/s) that the host's reference model G_r (Eq. 5), not the servo,
+# shapes the response.
+
+from array import array
+
+from palp_fw.compat import clamp, const, native, q
+
+N_LINKS = const(6)
+DAC_CENTRE = const(2048)
+DAC_MAX = const(4095)
+
+MODE_IDLE = const(0)
+MODE_HOLD = const(1)
+MODE_FORCE = const(2)
+MODE_POSITION = const(3)
+
+VALVE_SERVO = const(0)
+VALVE_REGULATOR = const(1)
+
+# operand clamps that keep every product a small int (see configure())
+_E_POS_MAX = const(20000)      # um
+_E_VEL_MAX = const(200000)     # um/s
+_E_F_MAX = const(30000)        # mN
+_V_MAX = const(400000)         # um/s
+
+
+def _zeros():
+    return array("i", [0] * N_LINKS)
+
+
+class LinkControl:
+    """Six links' loop state as fixed arrays (structure of arrays, as in C)."""
+
+    def __init__(self):
+        # measurements, updated by measure()
+        self.pos_um = _zeros()
+        self.prev_um = _zeros()
+        self.dpos_um = _zeros()     # change since the last tick (plausibility check)
+        self.vel_ums = _zeros()
+        self.p1 = _zeros()          # 0.01 kPa
+        self.p2 = _zeros()
+        self.force_mn = _zeros()
+        # references
+        self.ref_um = _zeros()      # POSITION: l_ref
+        self.vff_ums = _zeros()     # velocity feed-forward
+        self.fff_mn = _zeros()      # force feed-forward (POSITION) or force set-point (FORCE)
+        self.hold_um = _zeros()
+        self.fref_mn = _zeros()     # what the force loop tracks (for telemetry and tests)
+        # integrators
+        self.xint = _zeros()        # position servo, mN << 16
+        self.fint = _zeros()        # force loop: servo counts << 16, regulator 0.01 kPa << 12
+        # outputs
+        self.dac = array("i", [DAC_CENTRE] * N_LINKS)
+        self.primed = False
+        self.valve_type = VALVE_SERVO
+        self.tick_hz = 1000
+
+    # ---------------------------------------------------------------- parameters -> fixed point
+    def configure(self, params, tick_hz):
+        """Convert the float parameter table into integer gains (not called per tick)."""
+        p = params.get
+        dt = 1.0 / tick_hz
+        self.tick_hz = tick_hz
+        self.valve_type = VALVE_REGULATOR if p("valve_type") >= 0.5 else VALVE_SERVO
+        # sensor scalings: counts * g >> 12; 4095 counts * 2**26 limit stays < 2**30 for <= 2e6 units/count
+        self.enc_q8 = q(p("enc_mm_per_cnt") * 1000.0, 8, 1 << 18)            # um per count
+        self.pk_q12 = q(p("p_kpa_per_cnt") * 100.0, 12, 1 << 18)             # 0.01 kPa per count
+        self.p_off = int(p("p_offset_kpa") * 100.0)
+        self.a1c = int(p("area1_mm2") * 100.0 + 0.5)                          # 0.01 mm^2
+        self.a2c = int(p("area2_mm2") * 100.0 + 0.5)
+        self.a1c = clamp(self.a1c, 1, 20000)  # p (<= 5e4) * A (<= 2e4) = 1e9
+        self.a2c = clamp(self.a2c, 1, 20000)
+        self.stroke_um = int(p("stroke_mm") * 1000.0)
+        margin = int(p("soft_margin_mm") * 1000.0)
+        self.soft_lo_um = margin
+        self.soft_hi_um = self.stroke_um - margin
+        # velocity low-pass, Q8: alpha = dt / (tau + dt)
+        self.va_q8 = q(dt / (p("x_vtau_s") + dt), 8, 256)
+        # position servo
+        self.kp_q10 = q(p("x_kp_n_mm"), 10, 40000)                  # mN/um; * 2e4 um < 8.2e8
+        self.kd_q12 = q(p("x_kd_n_mm_s"), 12, 4096)                 # mN per um/s; * 2e5 < 8.2e8
+        self.ki_q16 = q(p("x_ki_n_mm_s") * dt, 16, 40000)           # mN per um per tick
+        self.ilim_q16 = q(p("x_ilim_n") * 1000.0, 16, 15000 << 16)  # <= 15 N
+        self.fmax = int(p("x_fmax_n") * 1000.0)
+        self.fmax = clamp(self.fmax, 0, _E_F_MAX)
+        # force loop, servo valve (Fig. 4 inverted nominal model, see header)
+        rate = p("f_rate_n_s_cnt")                                   # N/s per count
+        kp = 1.0 / (rate * p("f_tpn_s")) / 1000.0                   # counts per mN
+        self.fkp_q16 = q(kp, 16, 30000)                              # * 3e4 mN < 9e8
+        self.fki_q16 = q(kp * p("f_ki_per_s") * dt, 16, 30000)
+        self.fkv_q20 = q(p("f_kair_n_mm") / rate / 1000.0, 20, 2500)  # counts per um/s; * 4e5 < 1e9
+        self.umax = int(p("f_umax_cnt"))
+        self.umax = clamp(self.umax, 0, 2047)
+        # force loop, regulator
+        self.rkp_q8 = q(p("r_kp_kpa_n") * 0.1, 8, 8000)             # 0.01 kPa per mN
+        self.rki_q12 = q(p("r_ki_kpa_n_s") * 0.1 * dt, 12, 8000)     # 0.01 kPa per mN per tick
+        self.rkv_q16 = q(p("r_kv_kpa_mm_s") * 0.1, 16, 2500)        # 0.01 kPa per um/s
+        self.rdac_q12 = q(1.0 / (p("reg_kpa_per_cnt") * 100.0), 12, 1 << 16)  # counts per 0.01 kPa
+        self.rint_lim = 50000 << 12
+
+    # ---------------------------------------------------------------- sensing
+    @native
+    def measure(self, enc, pres):
+        """Raw counts -> um, 0.01 kPa, mN, filtered um/s. `enc` 6 counts, `pres` p1[0..5] p2[0..5]."""
+        pos = self.pos_um
+        prev = self.prev_um
+        vel = self.vel_ums
+        p1 = self.p1
+        p2 = self.p2
+        fm = self.force_mn
+        hz = self.tick_hz
+        va = self.va_q8
+        for i in range(N_LINKS):
+            x = (enc[i] * self.enc_q8) >> 8
+            pos[i] = x
+            if self.primed:
+                d = x - prev[i]
+                self.dpos_um[i] = d
+                raw = clamp(d * hz, -_V_MAX, _V_MAX)
+                vel[i] += ((raw - vel[i]) * va) >> 8
+            prev[i] = x
+            a = ((pres[i] * self.pk_q12) >> 12) + self.p_off
+            b = ((pres[i + N_LINKS] * self.pk_q12) >> 12) + self.p_off
+            p1[i] = a
+            p2[i] = b
+            fm[i] = (a * self.a1c - b * self.a2c) // 10000
+        self.primed = True
+
+    # ---------------------------------------------------------------- loops
+    def reset_integrators(self):
+        for i in range(N_LINKS):
+            self.xint[i] = 0
+            self.fint[i] = 0
+
+    def bumpless(self):
+        """Start the position servo from the force a link carries now, so that arming under
+        load (gravity) does not sag. Only a link at rest inside its soft limits carries its
+        holding force; any other (vented, on an end stop, moving) starts from zero."""
+        for i in range(N_LINKS):
+            x = self.pos_um[i]
+            v = self.vel_ums[i]
+            f = 0
+            if x >= self.soft_lo_um and x <= self.soft_hi_um and v < 5000 and v > -5000:
+                f = self.force_mn[i]
+            self.xint[i] = clamp(f << 16, -self.ilim_q16, self.ilim_q16)
+            self.fint[i] = 0
+
+    def latch_hold(self):
+        for i in range(N_LINKS):
+            self.hold_um[i] = self.pos_um[i]
+
+    @native
+    def position_servo(self, i, ref_um, vff_ums, fff_mn):
+        """Force reference (mN) for link i tracking ref_um with feed-forwards."""
+        e = clamp(ref_um - self.pos_um[i], -_E_POS_MAX, _E_POS_MAX)
+        ev = clamp(vff_ums - self.vel_ums[i], -_E_VEL_MAX, _E_VEL_MAX)
+        xi = self.xint[i] + self.ki_q16 * e
+        xi = clamp(xi, -self.ilim_q16, self.ilim_q16)
+        self.xint[i] = xi
+        f = fff_mn + ((self.kp_q10 * e) >> 10) + ((self.kd_q12 * ev) >> 12) + (xi >> 16)
+        return clamp(f, -self.fmax, self.fmax)
+
+    @native
+    def force_servo_valve(self, i, fref_mn):
+        """Fig. 4 force loop for the 5/3 servo valve: returns the DAC command (counts)."""
+        e = clamp(fref_mn - self.force_mn[i], -_E_F_MAX, _E_F_MAX)
+        lim = self.umax << 16
+        fi = clamp(self.fint[i] + self.fki_q16 * e, -lim, lim)
+        self.fint[i] = fi
+        u = ((self.fkp_q16 * e) >> 16) + (fi >> 16) + ((self.fkv_q20 * self.vel_ums[i]) >> 20)
+        return DAC_CENTRE + clamp(u, -self.umax, self.umax)
+
+    @native
+    def force_regulator(self, i, fref_mn):
+        """Force loop for the head-side pressure regulator: returns the DAC command (counts)."""
+        f = clamp(fref_mn, -_E_F_MAX, _E_F_MAX)
+        e = clamp(f - self.force_mn[i], -_E_F_MAX, _E_F_MAX)
+        ri = clamp(self.fint[i] + self.rki_q12 * e, -self.rint_lim, self.rint_lim)
+        self.fint[i] = ri
+        p_set = (f * 10000 + self.p2[i] * self.a2c) // self.a1c
+        p_set += ((self.rkp_q8 * e) >> 8) + (ri >> 12) + ((self.rkv_q16 * self.vel_ums[i]) >> 16)
+        p_set = clamp(p_set, 0, 60000)
+        return clamp((p_set * self.rdac_q12) >> 12, 0, DAC_MAX)
+
+    def force_loop(self, i, fref_mn):
+        self.fref_mn[i] = fref_mn
+        if self.valve_type == VALVE_SERVO:
+            return self.force_servo_valve(i, fref_mn)
+        return self.force_regulator(i, fref_mn)
+
+    def safe_dac(self):
+        """Valve command of the vent / safe state: servo valve closed at centre (a 5/3
+        closed-centre valve has no vent position), regulator set to 0 kPa (head side vented)."""
+        return DAC_CENTRE if self.valve_type == VALVE_SERVO else 0
+
+    def run(self, mode):
+        """One tick of the loops for all links in `mode`; fills self.dac."""
+        dac = self.dac
+        if mode == MODE_IDLE:
+            s = self.safe_dac()
+            for i in range(N_LINKS):
+                dac[i] = s
+                self.xint[i] = 0
+                self.fint[i] = 0
+                self.fref_mn[i] = 0
+            return
+        for i in range(N_LINKS):
+            if mode == MODE_FORCE:
+                fr = clamp(self.fff_mn[i], -self.fmax, self.fmax)
+            elif mode == MODE_HOLD:
+                fr = self.position_servo(i, self.hold_um[i], 0, 0)
+            else:
+                fr = self.position_servo(i, self.ref_um[i], self.vff_ums[i], self.fff_mn[i])
+            dac[i] = self.force_loop(i, fr)

@@ -1,0 +1,200 @@
+# Safety supervisor: watchdog, pressure limits, soft position limits, sensor plausibility,
+# supply-pressure loss. Each fault latches a status bit and queues one fault report (code, link,
+# value) for the control plane; the board goes to the configured safe state (vent or hold) and
+# stays there until an explicit CLEAR_FAULT (which succeeds only when the cause is gone).
+#
+# Integer-only in the tick (see control.py). Thresholds come from the parameter table through
+# configure(). The status bit values and fault codes are the dialect's (protocol/palpation.xml).
+
+from array import array
+
+from palp_fw.compat import const
+
+ST_ARMED = const(1)
+ST_FAULT_LATCHED = const(2)
+ST_WATCHDOG = const(4)
+ST_PRESSURE_LIMIT = const(8)
+ST_POSITION_LIMIT = const(16)
+ST_SENSOR_FAULT = const(32)
+ST_SUPPLY_LOSS = const(64)
+ST_FT_PRESENT = const(128)
+ST_SETPOINT_LATE = const(256)
+ST_SETPOINT_MISSING = const(512)
+ST_SETPOINT_CLAMPED = const(1024)
+ST_SIGNING_ACTIVE = const(2048)
+ST_SETPOINT_REJECTED = const(4096)
+
+FAULT_NONE = const(0)
+FAULT_WATCHDOG = const(1)
+FAULT_PRESSURE_LIMIT = const(2)
+FAULT_POSITION_LIMIT = const(3)
+FAULT_SENSOR = const(4)
+FAULT_SUPPLY_LOSS = const(5)
+FAULT_OVERRUN = const(6)
+
+# the status bit each fault code latches
+_FAULT_BIT = (0, ST_WATCHDOG, ST_PRESSURE_LIMIT, ST_POSITION_LIMIT, ST_SENSOR_FAULT, ST_SUPPLY_LOSS, 0)
+
+FAULT_TEXT = (
+    "",
+    "watchdog: no valid set-point",
+    "chamber pressure above limit",
+    "link outside soft position limits",
+    "sensor implausible (ADC rail/enc jump)",
+    "supply pressure lost",
+    "tick overrun",
+)
+
+NO_LINK = const(255)
+_QUEUE = const(8)
+
+
+class Safety:
+    """Fault latch and the checks that set it. All times in ticks, values in firmware units."""
+
+    def __init__(self):
+        self.latched = 0            # PALP_STATUS fault bits currently latched
+        self.first_code = FAULT_NONE
+        # fault report ring: code, link, value (value in the code's unit: ms, kPa, mm*1000, counts)
+        self.q_code = array("i", [0] * _QUEUE)
+        self.q_link = array("i", [0] * _QUEUE)
+        self.q_value = array("i", [0] * _QUEUE)
+        self.q_head = 0
+        self.q_len = 0
+        self.rail_count = array("i", [0] * 12)
+        self.sup_count = array("i", [0] * 6)
+        self.inside = array("b", [0] * 6)  # link has been inside its soft limits since arming
+        self.wd_ticks = 0           # ticks since the last valid set-point
+        self.faults_total = 0
+
+    def configure(self, params, tick_hz, ctl):
+        p = params.get
+        self.wd_limit = int(p("wd_timeout_s") * tick_hz + 0.5)
+        if self.wd_limit < 1:
+            self.wd_limit = 1
+        self.hold_on_fault = p("safe_state") >= 0.5
+        self.p_max = int(p("p_max_kpa") * 100.0)                    # 0.01 kPa
+        tol = int(p("pos_tol_mm") * 1000.0)
+        self.soft_lo = ctl.soft_lo_um
+        self.soft_hi = ctl.soft_hi_um
+        self.pos_lo = ctl.soft_lo_um - tol
+        self.pos_hi = ctl.soft_hi_um + tol
+        self.enc_jump = int(p("enc_jump_mm") * 1000.0)
+        self.rail_ticks = int(p("rail_ticks"))
+        self.sup_open = int(p("sup_open_cnt"))
+        self.sup_min = int(p("sup_min_kpa") * 100.0)
+        self.sup_ticks = int(p("sup_time_s") * tick_hz + 0.5)
+        self.tick_ms_num = 1000
+        self.tick_hz = tick_hz
+
+    # ------------------------------------------------------------------ latch and reports
+    def trip(self, code, link, value):
+        """Latch fault `code` (once per code until cleared) and queue its report."""
+        bit = _FAULT_BIT[code] if code < len(_FAULT_BIT) else 0
+        if bit and (self.latched & bit):
+            return
+        self.latched |= bit | ST_FAULT_LATCHED
+        if self.first_code == FAULT_NONE:
+            self.first_code = code
+        self.faults_total += 1
+        if self.q_len < _QUEUE:
+            j = (self.q_head + self.q_len) % _QUEUE
+            self.q_code[j] = code
+            self.q_link[j] = link
+            self.q_value[j] = value
+            self.q_len += 1
+
+    def pop_report(self, out3):
+        """Move the oldest queued report into out3 = [code, link, value]; False when none."""
+        if self.q_len == 0:
+            return False
+        j = self.q_head
+        out3[0] = self.q_code[j]
+        out3[1] = self.q_link[j]
+        out3[2] = self.q_value[j]
+        self.q_head = (j + 1) % _QUEUE
+        self.q_len -= 1
+        return True
+
+    def clear(self):
+        """CLEAR_FAULT: unlatch everything; checks re-trip on the next tick if the cause persists."""
+        self.latched = 0
+        self.first_code = FAULT_NONE
+        self.wd_ticks = 0
+        for i in range(12):
+            self.rail_count[i] = 0
+        for i in range(6):
+            self.sup_count[i] = 0
+
+    # ------------------------------------------------------------------ checks (per tick)
+    def feed(self):
+        """A valid set-point arrived: reset the watchdog."""
+        self.wd_ticks = 0
+
+    def check_watchdog(self):
+        self.wd_ticks += 1
+        if self.wd_ticks > self.wd_limit:  # feed() then this check run in the same tick
+            self.trip(FAULT_WATCHDOG, NO_LINK, (self.wd_ticks * 1000) // self.tick_hz)
+
+    def check_sensors(self, dpos_um, pres_raw):
+        """ADC stuck at its top rail; encoder jumps larger than physically possible in one tick.
+
+        The bottom rail is 0 kPa gauge, a legal reading (vented chamber), so only the top rail is
+        checked; a ratiometric 0.5-4.5 V sensor would make both rails checkable."""
+        for i in range(12):
+            if pres_raw[i] >= 4095:
+                self.rail_count[i] += 1
+                if self.rail_count[i] >= self.rail_ticks:
+                    self.trip(FAULT_SENSOR, i % 6, pres_raw[i])
+            else:
+                self.rail_count[i] = 0
+        for i in range(6):
+            d = dpos_um[i]
+            if d > self.enc_jump or d < -self.enc_jump:
+                self.trip(FAULT_SENSOR, i, d)
+
+    def check_pressure(self, p1, p2):
+        for i in range(6):
+            if p1[i] > self.p_max:
+                self.trip(FAULT_PRESSURE_LIMIT, i, p1[i])
+            if p2[i] > self.p_max:
+                self.trip(FAULT_PRESSURE_LIMIT, i, p2[i])
+
+    def arm_reset(self):
+        for i in range(6):
+            self.inside[i] = 0
+        self.wd_ticks = 0
+
+    def check_position(self, pos_um):
+        """A link that has been inside its soft limits since arming and leaves them by more
+        than pos_tol_mm trips the fault. A link armed on its end stop (a vented rig rests
+        there) is not a fault until it has first come inside."""
+        for i in range(6):
+            x = pos_um[i]
+            if x >= self.soft_lo and x <= self.soft_hi:
+                self.inside[i] = 1
+            elif self.inside[i] and (x < self.pos_lo or x > self.pos_hi):
+                self.trip(FAULT_POSITION_LIMIT, i, x)
+
+    def check_supply(self, dac, p1, p2, regulator):
+        """Supply loss, inferred: a chamber that is being fed does not come up.
+
+        Servo valve: opening >= sup_open_cnt towards a chamber while that chamber stays below
+        sup_min_kpa for sup_time_s. Regulator: head-side set-point above sup_min_kpa + the
+        opening threshold (counts, as pressure) while p1 stays below sup_min_kpa."""
+        for i in range(6):
+            fed_low = False
+            if regulator:
+                fed_low = dac[i] >= self.sup_open and p1[i] < self.sup_min
+            else:
+                u = dac[i] - 2048
+                if u >= self.sup_open:
+                    fed_low = p1[i] < self.sup_min
+                elif u <= -self.sup_open:
+                    fed_low = p2[i] < self.sup_min
+            if fed_low:
+                self.sup_count[i] += 1
+                if self.sup_count[i] >= self.sup_ticks:
+                    self.trip(FAULT_SUPPLY_LOSS, i, p1[i] if regulator or dac[i] >= 2048 else p2[i])
+            else:
+                self.sup_count[i] = 0

@@ -1,0 +1,201 @@
+# A tiny built-in plant and port for selftest.py: six independent 1-DOF pneumatic links,
+# MicroPython-compatible (no numpy), far simpler than palp_sim's plant and not a substitute for
+# it. It exists so the loops can be exercised on a board or under MicroPython with no rig.
+#
+# Per link: piston mass m (kg) with viscous friction and a constant load, head and rod chambers
+# with polytropic air, dp/dt = n/V (p_flow - p dV/dt), fed by either a 5/3 servo valve (linear
+# orifice towards supply or exhaust) or a head-side regulator (first-order towards its set-point,
+# rod side constant). Units: mm, N, kPa (absolute inside), s. Floats: the plant is not part of
+# the measured tick.
+
+from array import array
+
+from palp_fw.hal import Port
+
+_ATM = 101.3
+
+
+class StubPlant:
+    def __init__(self, valve="servo", load_n=1.0):
+        self.regulator = valve == "regulator"
+        self.m = 0.1             # kg per link (0.3 kg platform over J^T J_zz = 2.9)
+        self.b = 0.002           # N s/mm
+        self.load = load_n       # N, pushes the links shorter (gravity share)
+        self.a1 = 67.93          # mm^2
+        self.a2 = 60.86
+        self.v0 = 2300.0         # dead + tubing, mm^3
+        self.stroke = 50.0
+        self.n = 1.3
+        self.supply = 400.0 + _ATM
+        self.rod_kpa = 200.0 + _ATM
+        self.g = 3.0e5           # orifice gain, kPa*mm^3/s per kPa at full opening: ~30 MPa/s in 4 cm^3
+        self.tau_reg = 0.01      # s
+        self.x = array("f", [25.0] * 6)
+        self.v = array("f", [0.0] * 6)
+        self.p1 = array("f", [0.0] * 6)
+        self.p2 = array("f", [0.0] * 6)
+        self.u = array("f", [0.0] * 6)
+        for i in range(6):
+            # start in static balance
+            self.p2[i] = self.rod_kpa if self.regulator else 250.0 + _ATM
+            pg2 = self.p2[i] - _ATM
+            self.p1[i] = (pg2 * self.a2 + 1000.0 * self.load) / self.a1 + _ATM
+        self.supply_ok = True
+        self.rods_clamped = False  # a force-calibration fixture: pistons held where they are
+        self.t = 0.0
+
+    def write_valves(self, counts6):
+        for i in range(6):
+            c = counts6[i]
+            if self.regulator:
+                self.u[i] = c * (500.0 / 4095.0) + _ATM
+            else:
+                self.u[i] = (c - 2048) / 2047.0
+
+    def _flow(self, u, p_up, p_dn):
+        # linear orifice with a square-root-free law: enough for a stub
+        return self.g * u * (p_up - p_dn)
+
+    def step(self, dt):
+        nsub = 8
+        h = dt / nsub
+        sup = self.supply if self.supply_ok else _ATM
+        for _ in range(nsub):
+            for i in range(6):
+                x = self.x[i]
+                v = self.v[i]
+                p1 = self.p1[i]
+                p2 = self.p2[i]
+                v1 = self.v0 + self.a1 * x
+                v2 = self.v0 + self.a2 * (self.stroke - x)
+                if self.regulator:
+                    q1 = (self.u[i] - p1) * v1 / self.tau_reg
+                    if self.u[i] > sup:
+                        q1 = (sup - p1) * v1 / self.tau_reg
+                    q2 = 0.0
+                else:
+                    u = self.u[i]
+                    if u >= 0.0:
+                        q1 = self._flow(u, sup, p1)
+                        q2 = -self._flow(u, p2, _ATM)
+                    else:
+                        q1 = self._flow(u, p1, _ATM)
+                        q2 = -self._flow(u, sup, p2)
+                dp1 = self.n / v1 * (q1 - p1 * self.a1 * v)
+                dp2 = self.n / v2 * (q2 + p2 * self.a2 * v)
+                f = (p1 - _ATM) * self.a1 * 1e-3 - (p2 - _ATM) * self.a2 * 1e-3 - self.load - self.b * v
+                acc = f / self.m * 1000.0  # N/kg = m/s^2 = 1000 mm/s^2
+                if self.rods_clamped:
+                    v = 0.0
+                else:
+                    v += acc * h
+                    x += v * h
+                if x < 0.0:
+                    x = 0.0
+                    v = 0.0
+                elif x > self.stroke:
+                    x = self.stroke
+                    v = 0.0
+                self.x[i] = x
+                self.v[i] = v
+                p1 += dp1 * h
+                p2 += dp2 * h
+                if self.regulator:
+                    p2 = self.rod_kpa
+                self.p1[i] = p1 if p1 > _ATM else _ATM
+                self.p2[i] = p2 if p2 > _ATM else _ATM
+        self.t += dt
+
+    def read_encoders(self, out6):
+        for i in range(6):
+            out6[i] = int(self.x[i] * 100.0 + 0.5)
+
+    def read_pressures(self, out12):
+        k = 4095.0 / 500.0
+        for i in range(6):
+            a = int((self.p1[i] - _ATM) * k + 0.5)
+            b = int((self.p2[i] - _ATM) * k + 0.5)
+            out12[i] = 0 if a < 0 else (4095 if a > 4095 else a)
+            out12[i + 6] = 0 if b < 0 else (4095 if b > 4095 else b)
+
+    def read_ft(self, out6):
+        return False
+
+
+class StubPort(Port):
+    """HAL over StubPlant with a loopback CAN: frames the test injects with `inject()` are
+    received; frames the board sends are counted and the last one kept."""
+
+    name = "stub"
+
+    def __init__(self, plant, tick_hz=1000):
+        self.plant = plant
+        self.period_us = 1000000 // tick_hz
+        self.now_us = 0
+        self.rx_id = array("i", [0] * 16)
+        self.rx_len = array("i", [0] * 16)
+        self.rx_data = [bytearray(64) for _ in range(16)]
+        self.rx_head = 0
+        self.rx_n = 0
+        self.tx_count = 0
+        self.tx_last_id = 0
+        self.tx_last = bytearray(64)
+        self.tx_last_len = 0
+        self._ret = [0, 0]
+
+    def advance(self):
+        """Simulated time moves one tick (lockstep with plant.step)."""
+        self.now_us = (self.now_us + self.period_us) & 0x3FFFFFFF
+
+    def inject(self, can_id, data, length):
+        if self.rx_n >= 16:
+            return False
+        j = (self.rx_head + self.rx_n) % 16
+        self.rx_id[j] = can_id
+        self.rx_len[j] = length
+        d = self.rx_data[j]
+        for k in range(length):
+            d[k] = data[k]
+        self.rx_n += 1
+        return True
+
+    def read_encoders(self, buf):
+        self.plant.read_encoders(buf)
+
+    def read_pressures(self, buf):
+        self.plant.read_pressures(buf)
+
+    def read_ft(self, buf):
+        return self.plant.read_ft(buf)
+
+    def write_valves(self, buf):
+        self.plant.write_valves(buf)
+
+    def can_send(self, can_id, data, length, fd):
+        self.tx_count += 1
+        self.tx_last_id = can_id
+        for k in range(length):
+            self.tx_last[k] = data[k]
+        self.tx_last_len = length
+        return True
+
+    def can_recv(self, buf):
+        if self.rx_n == 0:
+            return None
+        j = self.rx_head
+        n = self.rx_len[j]
+        d = self.rx_data[j]
+        for k in range(n):
+            buf[k] = d[k]
+        self.rx_head = (j + 1) % 16
+        self.rx_n -= 1
+        r = self._ret
+        r[0] = self.rx_id[j]
+        r[1] = n
+        return r
+
+    def ticks_us(self):
+        return self.now_us
+
+    def start_timer(self, hz, callback):
+        raise NotImplementedError("stub port runs in lockstep: call board.tick(); plant.step(dt)")

@@ -1,0 +1,200 @@
+# Firmware self-test: runs the real Board against the tiny built-in stub plant (palp_fw.stub)
+# on a board (`mpremote run selftest.py`), under any MicroPython, and under CPython.
+#
+# For each valve configuration: arm, hold, step every link's reference by +3 mm, check that the
+# links settle within 0.2 mm; then a force step in FORCE mode settles within 2 %; then stop the
+# set-points and check that the watchdog has put the board in its safe state within 20 ms.
+# Steady-state ticks run under micropython.heap_lock() and with gc.mem_alloc() around them, so
+# any allocation in the tick fails the test. Under CPython (where every int allocates) the
+# figure is the memory retained over the steady window, measured with tracemalloc.
+#
+# Last line: "selftest: PASS ticks=N us_per_tick=X alloc_bytes=Y" or "selftest: FAIL <reason>".
+
+import sys
+
+try:
+    import micropython
+
+    MICROPYTHON = True
+except ImportError:
+    micropython = None
+    MICROPYTHON = False
+
+if not MICROPYTHON:
+    import os
+
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import gc
+
+from palp_fw.board import Board
+from palp_fw.compat import ticks_diff, ticks_us
+from palp_fw.control import MODE_FORCE, MODE_IDLE, MODE_POSITION
+from palp_fw.stub import StubPlant, StubPort
+
+TICK_HZ = 1000
+
+
+class Result:
+    def __init__(self):
+        self.ok = True
+        self.reason = ""
+        self.ticks = 0
+        self.tick_us_total = 0
+        self.timed_ticks = 0
+        self.alloc = 0
+
+    def fail(self, reason):
+        if self.ok:
+            self.ok = False
+            self.reason = reason
+
+
+def _send(board, seq, mode, ref, vel, ff):
+    for i in range(6):
+        board.sp_ref[i] = ref
+        board.sp_vel[i] = vel
+        board.sp_ff[i] = ff
+    board.stage_setpoint(seq, mode, 0)
+
+
+def _tick(board, plant, port, res, measure):
+    """One lockstep tick; `measure` wraps board.tick() in the allocation checks."""
+    if measure and MICROPYTHON:
+        m0 = gc.mem_alloc()
+        t0 = ticks_us()
+        micropython.heap_lock()
+        try:
+            board.tick()
+        except MemoryError:
+            micropython.heap_unlock()
+            res.fail("tick allocated (MemoryError under heap_lock) at tick %d" % res.ticks)
+            raise
+        micropython.heap_unlock()
+        t1 = ticks_us()
+        res.alloc += gc.mem_alloc() - m0
+    else:
+        t0 = ticks_us()
+        board.tick()
+        t1 = ticks_us()
+    res.tick_us_total += ticks_diff(t1, t0)
+    res.timed_ticks += 1
+    res.ticks += 1
+    plant.step(1.0 / TICK_HZ)
+    port.advance()
+
+
+def run_config(valve, res, step_ticks):
+    plant = StubPlant(valve)
+    port = StubPort(plant, TICK_HZ)
+    board = Board(port, node=1, tick_hz=TICK_HZ)
+    if valve == "regulator":
+        board.set_param("valve_type", 1.0)
+    seq = 0
+    for _ in range(2):  # sensors primed before arming
+        _tick(board, plant, port, res, False)
+    if board.arm() != 0:
+        res.fail("%s: arm refused, status 0x%x" % (valve, board.status()))
+        return
+    start = board.ctl.pos_um[0]
+    target = start + 3000
+    # warm-up (first calls may allocate: caches, interned names), then the measured window
+    for k in range(step_ticks):
+        seq = (seq + 1) & 0xFFFF
+        _send(board, seq, MODE_POSITION, start if k < 100 else target, 0, 0)
+        _tick(board, plant, port, res, k >= 50)
+    if board.safety.latched:
+        res.fail("%s: fault latched during the position step: 0x%x" % (valve, board.safety.latched))
+        return
+    for i in range(6):
+        err = board.ctl.pos_um[i] - target
+        if err > 200 or err < -200:
+            res.fail("%s: link %d at %d um, target %d um" % (valve, i, board.ctl.pos_um[i], target))
+            return
+    # force step on clamped rods (a calibration fixture): +0.5 N above the holding force,
+    # settles within 2 %
+    plant.rods_clamped = True
+    f0 = board.ctl.force_mn[0]
+    fset = f0 + 500
+    for k in range(step_ticks // 2):
+        seq = (seq + 1) & 0xFFFF
+        _send(board, seq, MODE_FORCE, fset, 0, 0)
+        _tick(board, plant, port, res, True)
+    if board.safety.latched:
+        res.fail("%s: fault latched during the force step: 0x%x" % (valve, board.safety.latched))
+        return
+    ferr = board.ctl.force_mn[0] - fset
+    if ferr > 10 or ferr < -10:
+        res.fail("%s: force %d mN, set-point %d mN (> 2 %%)" % (valve, board.ctl.force_mn[0], fset))
+        return
+    # watchdog: stop sending; the safe state must come within 20 ticks (20 ms)
+    for k in range(25):
+        _tick(board, plant, port, res, True)
+        if board.mode == MODE_IDLE:
+            break
+    if board.mode != MODE_IDLE or not board.safety.latched:
+        res.fail("%s: watchdog did not trip within 20 ms" % valve)
+        return
+    if k + 1 > 20:
+        res.fail("%s: watchdog tripped after %d ms" % (valve, k + 1))
+
+
+def run(step_ticks=600):
+    res = Result()
+    cpython_trace = None
+    if not MICROPYTHON:
+        import tracemalloc
+
+        cpython_trace = tracemalloc
+        tracemalloc.start()
+    try:
+        for valve in ("servo", "regulator"):
+            run_config(valve, res, step_ticks)
+            if not res.ok:
+                break
+    except MemoryError:
+        pass
+    except Exception as exc:  # a selftest reports, it does not crash
+        res.fail("%s: %s" % (type(exc).__name__, exc))
+    if cpython_trace is not None:
+        res.alloc = _cpython_retained(step_ticks)
+        cpython_trace.stop()
+    return res
+
+
+def _cpython_retained(step_ticks):
+    """Bytes retained by steady-state ticks under CPython (tracemalloc, after a warm-up)."""
+    import tracemalloc
+
+    plant = StubPlant("servo")
+    port = StubPort(plant, TICK_HZ)
+    board = Board(port)
+    board.arm()
+    res = Result()
+    for k in range(100):
+        _send(board, k + 1, MODE_POSITION, 25000, 0, 0)
+        _tick(board, plant, port, res, False)
+    gc.collect()
+    before = tracemalloc.get_traced_memory()[0]
+    for k in range(100, 100 + step_ticks):
+        _send(board, k + 1, MODE_POSITION, 25000, 0, 0)
+        board.tick()
+    gc.collect()
+    after = tracemalloc.get_traced_memory()[0]
+    return max(0, after - before)
+
+
+def main():
+    res = run()
+    if res.ok and res.alloc != 0:
+        res.fail("steady state allocated %d bytes" % res.alloc)
+    if res.ok:
+        us = res.tick_us_total / res.timed_ticks if res.timed_ticks else 0.0
+        print("selftest: PASS ticks=%d us_per_tick=%.1f alloc_bytes=%d" % (res.ticks, us, res.alloc))
+    else:
+        print("selftest: FAIL %s" % res.reason)
+    return res.ok
+
+
+if __name__ == "__main__":
+    main()

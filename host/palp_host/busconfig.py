@@ -1,0 +1,40 @@
+"""Opening a CAN bus the python-can way: keyword options, then CAN_* environment variables,
+then ~/can.conf, /etc/can.conf, ~/.canrc (``can.util.load_config``)."""
+from __future__ import annotations
+
+import can
+
+# Interfaces that put traffic off this machine without being a CAN adapter: refused.
+_REFUSED = {"udp_multicast"}
+
+
+class BusError(RuntimeError):
+    """The bus could not be opened; the message says which setting and why."""
+
+
+def bus_settings(interface: str | None = None, channel: str | None = None, bitrate: int | None = None,
+                 fd: bool | None = None, data_bitrate: int | None = None,
+                 context: str | None = None) -> dict:
+    """Merge command-line options over python-can's own configuration sources."""
+    given = {k: v for k, v in dict(interface=interface, channel=channel, bitrate=bitrate, fd=fd,
+                                   data_bitrate=data_bitrate).items() if v is not None}
+    try:
+        cfg = can.util.load_config(config=given, context=context)
+    except (can.CanInterfaceNotImplementedError, ValueError) as exc:
+        raise BusError(f"CAN configuration: {exc}") from None
+    if not cfg.get("interface"):
+        raise BusError("no CAN interface configured: pass --interface/--channel, set CAN_INTERFACE and "
+                       "CAN_CHANNEL, write ~/can.conf, or use --sim for the simulated board")
+    if cfg["interface"] in _REFUSED:
+        raise BusError(f"interface {cfg['interface']!r} sends off this machine; palp refuses it "
+                       "(use socketcan/pcan/... for a board, or --sim)")
+    return cfg
+
+
+def open_bus(**settings) -> can.BusABC:
+    cfg = bus_settings(**settings)
+    try:
+        return can.Bus(**cfg)
+    except (can.CanError, OSError, ValueError, ImportError) as exc:
+        where = f"{cfg.get('interface')}:{cfg.get('channel')}"
+        raise BusError(f"cannot open CAN bus {where}: {exc}") from None

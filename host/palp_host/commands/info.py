@@ -1,0 +1,64 @@
+"""palp-host info: what is in a log (channels, counts, duration, metadata, attachments, faults)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+
+
+def format_info(info) -> str:
+    lines = [f"{info.path}: {info.bytes / 1e6:.2f} MB, {info.messages} messages in {info.chunks} chunks, "
+             f"{info.duration_s:.3f} s ({info.start_ns / 1e9:.3f} .. {info.end_ns / 1e9:.3f} s)"]
+    lines.append("channels:")
+    width = max((len(c.topic) for c in info.channels), default=10)
+    for c in info.channels:
+        lines.append(f"  {c.topic:<{width}}  {c.messages:>9}  {c.schema_name} ({c.schema_encoding}/{c.message_encoding})")
+    if info.metadata:
+        lines.append("metadata:")
+        for name, table in info.metadata.items():
+            lines.append(f"  [{name}]")
+            for k, v in table.items():
+                v = v if len(v) <= 80 else v[:77] + "..."
+                lines.append(f"    {k} = {v}")
+    if info.attachments:
+        lines.append("attachments:")
+        for a in info.attachments:
+            lines.append(f"  {a['name']} ({a['media_type']}, {a['bytes']} bytes)")
+    levels: dict[str, int] = {}
+    for e in info.events:
+        levels[e.get("level", "?")] = levels.get(e.get("level", "?"), 0) + 1
+    if info.events:
+        lines.append("events: " + ", ".join(f"{n} {lvl}" for lvl, n in sorted(levels.items())))
+    faults = info.faults
+    lines.append(f"faults/errors: {len(faults)}")
+    for f in faults[:20]:
+        lines.append(f"  t={f['t_s']:.3f}s {f.get('source', '?')}/{f.get('code', '?')}: {f.get('text', '')}")
+    if len(faults) > 20:
+        lines.append(f"  ... and {len(faults) - 20} more (see --json)")
+    return "\n".join(lines)
+
+
+@click.command("info")
+@click.argument("log", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--json", "as_json", is_flag=True, help="Print everything as JSON.")
+def command(log: Path, as_json: bool) -> None:
+    """Show what is in an MCAP LOG: channels, message counts, duration, metadata, attachments,
+    events and faults.
+
+    \b
+    Examples:
+      palp-host info palp-20260101-120000.mcap
+      palp-host info session.mcap --json | jq .faults
+    A truncated log (writer killed) is refused with a hint to run `palp-host log recover`.
+    """
+    from palp_host.logread import LogReadError, read_info
+
+    try:
+        info = read_info(log)
+    except LogReadError as exc:
+        raise click.ClickException(str(exc)) from None
+    if as_json:
+        click.echo(json.dumps(info.as_dict(), indent=2))
+    else:
+        click.echo(format_info(info))

@@ -1,0 +1,154 @@
+"""External-load estimation: the sensorless per-link disturbance observer (seed 1 §III-B) and the
+F/T-sensor path (seed 2). Both give F_e (6,) N per link and w_ext = −Jᵀ F_e (docs/ARCHITECTURE.md).
+
+Sensorless. Per link, Eq. 4 reads F_g = p1·A1 − p2·A2 = m ℓ̈ + b ℓ̇ + F_e (F_e > 0 compresses the
+link). The observer estimates F̂_e = Q(s)·[F_g − (m s² + b s) ℓ] with the first-order filter
+Q = 1/(T_q s + 1). The ℓ̈ term is never formed: with v = ℓ̇,
+    Q·m s v = (m/T_q)(v − Q v)
+so F̂_e = Q[F_g − (b − m/T_q) v] − (m/T_q) v: one filter state per link, discretised exactly
+(zero-order hold, α = e^{−dt/T_q}), with v the backward difference of the encoder ℓ.
+
+``tare()`` (platform at rest, nobody touching) stores the current estimate as the offset: it
+holds the platform's weight and the pressure-sensor offsets at that pose. The weight's share per
+link changes a little with pose (≲ a few % over the workspace here); re-tare after a large move.
+
+F/T. ``FTWrench`` turns the board's measured wrench (sensor frame = platform frame at the sensor
+origin; the wrench the operator applies to the model) into the world-axis wrench about the hand
+origin, generalised like Jᵀ F (torques conjugate to φ, θ, ψ), and F_e = −J⁻ᵀ w_ext.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from palp_host.config import ConfigError, RigConfig, require_range
+from palp_host.kinematics import cartesian_to_generalised_torque, rotation_rpy
+
+KPA_MM2_TO_N = 1e-3  # 1 kPa · 1 mm² = 1e3 Pa · 1e-6 m² = 1e-3 N
+KG_MM_S2_TO_N = 1e-3  # 1 kg · mm/s² = 1e-3 N
+
+
+@dataclass(frozen=True)
+class ObserverConfig:
+    """Link model of Eq. 4 and the observer filter.
+
+    mass_kg: equivalent mass per cylinder m (platform + model share + piston), kg.
+    viscous_n_s_per_mm: viscous coefficient b, N·s/mm.
+    filter_time_constant_s: T_q of Q = 1/(T_q s + 1), s.
+    """
+
+    mass_kg: float = 0.08  # nominal: ~0.4 kg platform + model over 6 links, plus the piston
+    viscous_n_s_per_mm: float = 0.002
+    filter_time_constant_s: float = 0.01
+
+    def validate(self, where: str) -> None:
+        require_range(where, "mass_kg", self.mass_kg, 0.0, 100.0)
+        require_range(where, "viscous_n_s_per_mm", self.viscous_n_s_per_mm, 0.0, 10.0)
+        require_range(where, "filter_time_constant_s", self.filter_time_constant_s, 1e-4, 10.0)
+
+
+@dataclass(frozen=True)
+class FTConfig:
+    """Where the F/T sensor sits: its origin in the platform frame (mm); axes = platform axes."""
+
+    sensor_origin_mm: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    def validate(self, where: str) -> None:
+        if len(self.sensor_origin_mm) != 3:
+            raise ConfigError(f"{where}.sensor_origin_mm: expected [x, y, z] mm")
+
+
+def link_force_n(p1_kpa: np.ndarray, p2_kpa: np.ndarray, a1_mm2: float, a2_mm2: float) -> np.ndarray:
+    """F_g = p1·A1 − p2·A2 (N) per link, Eq. 4's left side."""
+    return (np.asarray(p1_kpa, dtype=float) * a1_mm2 - np.asarray(p2_kpa, dtype=float) * a2_mm2) * KPA_MM2_TO_N
+
+
+def wrench_from_link_loads(J: np.ndarray, F_e: np.ndarray) -> np.ndarray:
+    """w_ext = −Jᵀ F_e (N; N·mm per rad of φ, θ, ψ): Eq. 1 with ARCHITECTURE.md's sign."""
+    return -(J.T @ F_e)
+
+
+class DisturbanceObserver:
+    """Sensorless per-link external load estimate (6 links). Deterministic; no clock inside."""
+
+    def __init__(self, rig: RigConfig, cfg: ObserverConfig | None = None):
+        self.cfg = cfg or ObserverConfig()
+        self.a1_mm2 = rig.cylinder.head_area_mm2
+        self.a2_mm2 = rig.cylinder.rod_area_mm2
+        self.m_n_s2_per_mm = self.cfg.mass_kg * KG_MM_S2_TO_N  # m in N per (mm/s²)
+        self.b = self.cfg.viscous_n_s_per_mm
+        self._z = np.zeros(6)  # filter state Q[F_g − (b − m/T_q) v]
+        self._ell_prev: np.ndarray | None = None
+        self.offset_n = np.zeros(6)
+        self.raw_n = np.zeros(6)  # last untared estimate
+        self._alpha_dt = math.nan
+        self._alpha = 0.0
+
+    def reset(self) -> None:
+        """Forget the filter state and the previous ℓ (keeps the tare offset)."""
+        self._z[:] = 0.0
+        self._ell_prev = None
+        self.raw_n = np.zeros(6)
+
+    def update(self, p1_kpa, p2_kpa, ell_mm, dt_s: float) -> np.ndarray:
+        """One observer step; returns the tared F_e (6,) N (positive compresses the link)."""
+        ell = np.asarray(ell_mm, dtype=float)
+        F_g = link_force_n(p1_kpa, p2_kpa, self.a1_mm2, self.a2_mm2)
+        Tq = self.cfg.filter_time_constant_s
+        m_over_T = self.m_n_s2_per_mm / Tq
+        if self._ell_prev is None:
+            # first sample: start the filter at the static estimate instead of ramping from 0
+            v = np.zeros(6)
+            self._z = F_g.copy()
+        else:
+            v = (ell - self._ell_prev) / dt_s
+            if dt_s != self._alpha_dt:
+                self._alpha = math.exp(-dt_s / Tq)
+                self._alpha_dt = dt_s
+            u = F_g - (self.b - m_over_T) * v
+            self._z = self._alpha * self._z + (1.0 - self._alpha) * u
+        self._ell_prev = ell.copy()
+        self.raw_n = self._z - m_over_T * v
+        return self.raw_n - self.offset_n
+
+    def tare(self) -> np.ndarray:
+        """Take the current (untared) estimate as the zero: weight and offsets. Returns the offset (N)."""
+        self.offset_n = self.raw_n.copy()
+        return self.offset_n.copy()
+
+
+class FTWrench:
+    """The F/T path (seed 2): measured sensor wrench → w_ext at the hand origin, world axes."""
+
+    def __init__(self, cfg: FTConfig | None = None):
+        self.cfg = cfg or FTConfig()
+        self.origin_mm = np.asarray(self.cfg.sensor_origin_mm, dtype=float)
+        self.offset = np.zeros(6)  # sensor-frame tare
+        self.last_sensor = np.zeros(6)
+
+    def world_wrench(self, wrench_sensor, h: np.ndarray) -> np.ndarray:
+        """Cartesian [f (N), τ about x, y, z (N·mm)] about the hand origin, world axes."""
+        w = np.asarray(wrench_sensor, dtype=float)
+        if w.shape != (6,):
+            raise ValueError(f"F/T wrench must have 6 elements [Fx, Fy, Fz, Tx, Ty, Tz], got shape {w.shape}")
+        self.last_sensor = w
+        w = w - self.offset
+        R = rotation_rpy(float(h[3]), float(h[4]), float(h[5]))
+        f = R @ w[:3]
+        # moment about the hand origin: the sensor's own moment plus (sensor origin) × force
+        tau = R @ w[3:] + np.cross(R @ self.origin_mm, f)
+        return np.concatenate((f, tau))
+
+    def update(self, wrench_sensor, h: np.ndarray, J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(F_e (6,) N, w_ext (6,) generalised like Jᵀ F) from the sensor wrench at pose h."""
+        wc = self.world_wrench(wrench_sensor, h)
+        w_ext = np.concatenate((wc[:3], cartesian_to_generalised_torque(wc[3:], h)))
+        F_e = -np.linalg.solve(J.T, w_ext)
+        return F_e, w_ext
+
+    def tare(self) -> np.ndarray:
+        """Zero the sensor at the last reading (nobody touching); returns the sensor-frame offset."""
+        self.offset = self.last_sensor.copy()
+        return self.offset.copy()

@@ -1,0 +1,315 @@
+"""Offline replay: re-run the host pipeline on a log's telemetry, optionally with changed parameters.
+
+The session feeds every telemetry frame of its loop to ``Pipeline.step(tel, 1/rate_hz)`` and
+logs it on ``/board/telemetry`` together with the cycle's ``/host/pose`` (same log time). Replay
+mirrors the session's state changes from the log:
+
+- telemetry frames without a ``/host/pose`` at their time were *passive* (seen while waiting for
+  the handshake or the arm ack); the last one before the first cycle is what the session reset
+  the pipeline from (``Pipeline.reset_from`` when the pipeline has it);
+- the ``/events`` record with code ``tare`` is where ``Pipeline.tare()`` ran: after every
+  cycle at or before its time, before any later one.
+
+Because the pipeline is deterministic and JSON round-trips floats exactly, replaying with the
+logged scenario reproduces the logged ``/host/*`` records exactly; ``ReplayResult`` counts the
+records that differ, so that claim is checked on every replay.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import tempfile
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path, PurePosixPath
+from types import SimpleNamespace
+from typing import Callable, Iterable
+
+import numpy as np
+
+from palp_host import __version__, topics
+from palp_host.config import ConfigError, from_dict
+from palp_host.logread import iter_records, read_attachments, read_metadata
+from palp_host.mcaplog import LogWriter, encode_record
+
+TOML_TYPES = ("application/toml", "text/toml", "application/x-toml")
+_REPLAYED = (*topics.CYCLE_TOPICS, topics.SETPOINT)
+_COPIED = (topics.TELEMETRY, topics.TRUTH, topics.EVENTS)
+TARE_CODE = "tare"
+
+
+class ReplayError(ValueError):
+    """The log cannot be replayed (no telemetry, no scenario, bad --set); the message says why."""
+
+
+@dataclass
+class ReplayResult:
+    source: str
+    output: str | None
+    cycles: int
+    tare_after_cycle: int | None
+    overrides: list[str]
+    compared: dict[str, int] = field(default_factory=dict)
+    differing: dict[str, int] = field(default_factory=dict)
+    max_abs_diff: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def identical(self) -> bool:
+        """Every compared record equals the logged one exactly."""
+        return bool(self.compared) and not any(self.differing.values())
+
+    def as_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["identical"] = self.identical
+        return d
+
+
+# --------------------------------------------------------------------------- scenario
+
+
+def _toml_value(text: str):
+    """A --set value as TOML (numbers, booleans, arrays, quoted strings), else a bare string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def parse_sets(sets: Iterable[str]) -> list[tuple[list[str], object]]:
+    out = []
+    for item in sets:
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key or any(not part for part in key.split(".")):
+            raise ReplayError(f"--set {item!r}: expected section.key=value, e.g. observer.cutoff_hz=20")
+        out.append((key.split("."), _toml_value(value.strip())))
+    return out
+
+
+def _assign(table: dict, path: list[str], value, where: str) -> None:
+    for part in path[:-1]:
+        nxt = table.get(part)
+        if not isinstance(nxt, dict):
+            raise ConfigError(f"--set {where}: {part!r} is not a table")
+        table = nxt
+    table[path[-1]] = value
+
+
+def apply_overrides(scenario, sets: Iterable[str]):
+    """A copy of ``scenario`` with ``section.key=value`` overrides of the pipeline tables
+    (sensing, observer, contact, tissue, stiffness, control, ft) and [model], re-validated."""
+    from palp_host.pipeline import PipelineConfig
+    from palp_host.scenario import ModelConfig
+
+    parsed = parse_sets(sets)
+    if not parsed:
+        return scenario
+    pipe = dataclasses.asdict(scenario.pipeline)
+    model = dataclasses.asdict(scenario.model)
+    for path, value in parsed:
+        where = ".".join(path)
+        if path[0] == "model":
+            if len(path) != 2:
+                raise ConfigError(f"--set {where}: expected model.KEY=value")
+            if path[1] == "mesh" and isinstance(value, str) and Path(value).is_file():
+                value = str(Path(value).resolve())  # relative to where the user typed it
+            _assign(model, path[1:], value, where)
+        elif path[0] in pipe:
+            _assign(pipe, path, value, where)
+        else:
+            raise ConfigError(f"--set {where}: unknown section {path[0]!r}; replay can change: "
+                              f"{', '.join(sorted([*pipe, 'model']))}")
+    new = dataclasses.replace(scenario, pipeline=from_dict(PipelineConfig, pipe),
+                              model=from_dict(ModelConfig, model, "model"))
+    _ = new.mesh_path  # a missing mesh fails here, naming model.mesh
+    return new
+
+
+def scenario_from_log(path: str | Path, work_dir: Path):
+    """The logged scenario, rebuilt from its attachments (the TOML and the mesh file) in work_dir."""
+    from palp_host.scenario import load_scenario
+
+    atts = read_attachments(path)
+    tomls = [(n, d) for n, (mt, d) in atts.items() if mt in TOML_TYPES or n.endswith(".toml")]
+    if not tomls:
+        raise ReplayError(f"{path}: the log has no scenario attachment; pass --scenario FILE")
+    name, text = tomls[0]
+    try:
+        mesh_name = tomllib.loads(text.decode("utf-8")).get("model", {}).get("mesh")
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError, AttributeError) as exc:
+        raise ReplayError(f"{path}: the attached scenario {name!r} is not valid TOML: {exc}") from None
+    if isinstance(mesh_name, str) and not Path(mesh_name).is_absolute():
+        base = PurePosixPath(mesh_name).name
+        if base in atts:
+            target = work_dir / mesh_name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_bytes(atts[base][1])
+    scenario_path = work_dir / PurePosixPath(name).name
+    scenario_path.write_bytes(text)
+    return load_scenario(scenario_path)
+
+
+def build_pipeline(scenario, rig=None):
+    from palp_host.config import load_rig
+    from palp_host.pipeline import Pipeline
+    from palp_host.runner import host_surface
+
+    rig = rig or load_rig()
+    surface = host_surface(scenario)
+    return Pipeline(rig, scenario.pipeline, surface), surface
+
+
+# --------------------------------------------------------------------------- replay
+
+
+def telemetry_from_record(rec: dict) -> SimpleNamespace:
+    """A telemetry object (as the pipeline reads it) from a ``/board/telemetry`` record."""
+
+    def arr(key):
+        v = rec.get(key)
+        return None if v is None else np.array([np.nan if x is None else x for x in v], dtype=float)
+
+    return SimpleNamespace(seq=rec["seq"], setpoint_seq=rec["setpoint_seq"], t_us=rec["t_us"],
+                           status=rec["status"], mode=rec.get("mode", 0), link_mm=arr("link_mm"),
+                           p1_kpa=arr("p1_kpa"), p2_kpa=arr("p2_kpa"), wrench=arr("wrench"))
+
+
+def _normalise(rec: dict) -> dict:
+    return json.loads(encode_record(rec))
+
+
+def _max_abs(a, b) -> float:
+    if isinstance(a, dict) and isinstance(b, dict):
+        return max([_max_abs(a.get(k), b.get(k)) for k in set(a) | set(b)] or [0.0])
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return float("inf")
+        return max([_max_abs(x, y) for x, y in zip(a, b, strict=True)] or [0.0])
+    if isinstance(a, bool) or isinstance(b, bool):
+        return 0.0 if a == b else float("inf")
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+        return abs(float(a) - float(b))
+    return 0.0 if a == b else float("inf")
+
+
+def replay(log: str | Path, out: str | Path | None = None, *, sets: Iterable[str] = (),
+           scenario_path: str | Path | None = None, rig=None,
+           progress: Callable[[int], None] | None = None) -> ReplayResult:
+    """Re-run the pipeline on ``log``'s telemetry; write ``out`` (if given); compare with the log.
+
+    ``progress`` is called with the number of telemetry frames processed since the last call.
+    """
+    from palp_host.scenario import load_scenario
+
+    log = Path(log)
+    sets = list(sets)
+    with tempfile.TemporaryDirectory(prefix="palp-replay-") as tmp:
+        scenario = load_scenario(scenario_path) if scenario_path else scenario_from_log(log, Path(tmp))
+        logged_dt = 1.0 / scenario.session.rate_hz
+        scenario = apply_overrides(scenario, sets)
+        pipeline, surface = build_pipeline(scenario, rig)
+        mesh_bytes = scenario.mesh_path.read_bytes() if scenario.mesh_path else None
+
+    wanted = (topics.TELEMETRY, topics.POSE, topics.EVENTS, *topics.CYCLE_TOPICS, topics.SETPOINT, topics.TRUTH)
+    records: dict[str, list[tuple[int, dict]]] = {t: [] for t in wanted}
+    for topic, t_ns, rec in iter_records(log, wanted):
+        records[topic].append((t_ns, rec))
+    telemetry = records[topics.TELEMETRY]
+    if not telemetry:
+        raise ReplayError(f"{log}: the log holds no /board/telemetry to replay")
+    cycle_times = {t for t, _ in records[topics.POSE]}
+    if not cycle_times:
+        raise ReplayError(f"{log}: the log holds no /host/pose, so its cycles cannot be identified")
+    tare_times = [t for t, e in records[topics.EVENTS] if e.get("code") == TARE_CODE]
+    tare_ns = tare_times[0] if tare_times else None
+    logged = {topic: {t: r for t, r in records[topic]} for topic in _REPLAYED}
+
+    writer = None
+    if out is not None:
+        meta = read_metadata(log)
+        palp_meta = dict(meta.get("palp", {}))
+        palp_meta.update({"host_version": __version__, "replay_of": str(log)})
+        attachments = [(scenario.source_path.name if scenario.source_path else "scenario.toml",
+                        "application/toml", scenario.source_text.encode())]
+        if mesh_bytes is not None:
+            attachments.append((scenario.mesh_path.name, "application/octet-stream", mesh_bytes))
+        writer = LogWriter(out, metadata={"palp": palp_meta, "replay": {"source": str(log), "overrides": sets},
+                                          **{k: v for k, v in meta.items() if k not in ("palp", "palp.log")}},
+                           attachments=attachments, lossless=True)
+        writer.write_scene(surface, telemetry[0][0])
+        for topic in (topics.TRUTH, topics.EVENTS):
+            for t_ns, rec in records[topic]:
+                writer.write(topic, t_ns, rec)
+
+    result = ReplayResult(source=str(log), output=str(out) if out else None, cycles=0,
+                          tare_after_cycle=None, overrides=sets)
+    compared: dict[str, int] = {t: 0 for t in _REPLAYED}
+    differing: dict[str, int] = {t: 0 for t in _REPLAYED}
+    worst: dict[str, float] = {t: 0.0 for t in _REPLAYED}
+    last_passive = None
+    tared = False
+    sp_seq = 0
+    try:
+        for i, (t_ns, rec) in enumerate(telemetry):
+            if progress is not None and i and i % 500 == 0:
+                progress(500)
+            tel = telemetry_from_record(rec)
+            if writer is not None:
+                writer.write(topics.TELEMETRY, t_ns, rec)
+            if t_ns not in cycle_times:
+                last_passive = tel
+                continue
+            if result.cycles == 0 and last_passive is not None and hasattr(pipeline, "reset_from"):
+                pipeline.reset_from(last_passive)
+            if tare_ns is not None and not tared and t_ns > tare_ns:
+                pipeline.tare()
+                tared = True
+                result.tare_after_cycle = result.cycles
+            cycle = pipeline.step(tel, logged_dt)
+            result.cycles += 1
+            sp_seq = (sp_seq + 1) & 0xFFFF
+            new = dict(topics.cycle_records(cycle))
+            old_sp = logged[topics.SETPOINT].get(t_ns)
+            new[topics.SETPOINT] = topics.setpoint_record(SimpleNamespace(
+                seq=old_sp["seq"] if old_sp else sp_seq, mode=old_sp["mode"] if old_sp else 1,
+                ref_mm=cycle.ref_mm, vel_mm_s=cycle.vel_mm_s, force_ff_n=cycle.force_ff_n,
+                flags=old_sp["flags"] if old_sp else 0))
+            for topic, rec_new in new.items():
+                if writer is not None:
+                    writer.write(topic, t_ns, rec_new)
+                old = logged[topic].get(t_ns)
+                if old is None:
+                    continue
+                compared[topic] += 1
+                norm = _normalise(rec_new)
+                if norm != old:
+                    differing[topic] += 1
+                    worst[topic] = max(worst[topic], _max_abs(norm, old))
+    finally:
+        if writer is not None:
+            writer.close()
+    result.compared = {k: v for k, v in compared.items() if v}
+    result.differing = {k: differing[k] for k in result.compared}
+    result.max_abs_diff = {k: worst[k] for k in result.compared}
+    return result
+
+
+def describe(r: ReplayResult) -> str:
+    lines = [f"replayed {r.cycles} cycles of {r.source}"
+             + (f" with {', '.join(r.overrides)}" if r.overrides else " with the logged scenario")
+             + (f" -> {r.output}" if r.output else "")]
+    if r.tare_after_cycle is not None:
+        lines.append(f"  observer tared after cycle {r.tare_after_cycle}, as logged")
+    if not r.compared:
+        lines.append("  the log holds no host estimates to compare with")
+    elif r.identical:
+        lines.append(f"  identical to the logged estimates ({sum(r.compared.values())} records compared)")
+    else:
+        for topic, n in r.compared.items():
+            lines.append(f"  {topic}: {r.differing[topic]} of {n} records differ"
+                         + (f", max |diff| {r.max_abs_diff[topic]:.3g}" if r.differing[topic] else ""))
+    return "\n".join(lines)
+
+
+__all__ = ["ReplayError", "ReplayResult", "apply_overrides", "describe", "replay", "scenario_from_log",
+           "telemetry_from_record"]

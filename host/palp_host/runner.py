@@ -1,0 +1,144 @@
+"""Wiring a session together: scenario → surface, pipeline, bus, transport, log → Session.
+
+Shared by ``palp-host run`` and the experiments; no physics here.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+import can
+
+import palp_host
+from palp_host.config import ConfigError, load_rig
+
+
+@dataclass
+class RunOptions:
+    sim: bool = True
+    scenario_path: Path | None = None
+    scenario_text: str | None = None
+    duration: float | None = None
+    rate: float | None = None
+    seed: int | None = None
+    log_path: Path | None = None
+    live: bool = False
+    pace: bool = False
+    interface: str | None = None
+    channel: str | None = None
+    bitrate: int | None = None
+    fd: bool | None = None
+    data_bitrate: int | None = None
+    secret_key: bytes | None = None
+
+
+def host_surface(scenario):
+    """The contact surface the host intersects force lines with (platform frame)."""
+    from palp_host import contact, meshio
+
+    m = scenario.model
+    if m.surface == "sphere":
+        return contact.SphereSurface(m.sphere_radius_mm, m.sphere_centre_mm)
+    mesh = meshio.load_mesh(scenario.mesh_path)
+    mesh.apply_translation(m.mesh_offset_mm)
+    return contact.MeshSurface(mesh)
+
+
+def load_for_run(opts: RunOptions):
+    from palp_host.scenario import load_scenario
+
+    scenario = load_scenario(opts.scenario_path, text=opts.scenario_text)
+    changes = {k: v for k, v in dict(duration_s=opts.duration, rate_hz=opts.rate, seed=opts.seed,
+                                     fd=opts.fd, pace_realtime=opts.pace or None).items() if v is not None}
+    if changes:
+        try:
+            scenario = scenario.with_session(**changes)
+        except ConfigError as exc:
+            raise ConfigError(f"command-line option: {exc}") from None
+    return scenario
+
+
+def log_metadata(scenario, rig) -> dict:
+    from palp_protocol.schema import PROTOCOL_VERSION, SCHEMA_HASH
+
+    return {
+        "palp": {
+            "host_version": palp_host.__version__,
+            "schema_hash": f"0x{SCHEMA_HASH:08x}",
+            "protocol_version": str(PROTOCOL_VERSION),
+            "scenario": scenario.name,
+            "scenario_file": str(scenario.source_path or ""),
+        },
+        "session": {k: str(v) for k, v in dataclasses.asdict(scenario.session).items()},
+    }
+
+
+def run_session(opts: RunOptions, status=None) -> dict:
+    """Build and run one session; returns the summary dict (with the log's path and counts)."""
+    from palp_host.pipeline import Pipeline
+    from palp_host.session import BusLink, Session, SimLink
+    from palp_host.tapbus import TapBus
+    from palp_protocol.transport import Transport
+
+    rig = load_rig()
+    scenario = load_for_run(opts)
+    surface = host_surface(scenario)
+    pipeline = Pipeline(rig, scenario.pipeline, surface)
+
+    simboard = None
+    log = None
+    live = None
+    bus = None
+    try:
+        if opts.sim:
+            from palp_host.simboard import SimBoard, virtual_channel
+
+            channel = virtual_channel()
+            simboard = SimBoard(scenario, rig, channel, secret_key=opts.secret_key)
+            bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+        else:
+            from palp_host.busconfig import open_bus
+
+            bus = open_bus(interface=opts.interface, channel=opts.channel, bitrate=opts.bitrate,
+                           fd=scenario.session.fd if opts.fd is None else opts.fd,
+                           data_bitrate=opts.data_bitrate)
+
+        tap = None
+        if opts.log_path is not None:
+            from palp_host.mcaplog import LogWriter
+
+            attachments = [(scenario.source_path.name if scenario.source_path else "scenario.toml",
+                            "application/toml", scenario.source_text.encode())]
+            if scenario.mesh_path is not None:
+                attachments.append((scenario.mesh_path.name, "application/octet-stream",
+                                    scenario.mesh_path.read_bytes()))
+            log = LogWriter(opts.log_path, metadata=log_metadata(scenario, rig), attachments=attachments)
+            if hasattr(log, "write_scene"):
+                log.write_scene(surface)
+
+            def tap(direction, msg, _log=log, _sb=simboard):
+                t = _sb.plant.truth().t_s if _sb is not None else msg.timestamp
+                _log.write_can(int(t * 1e9), direction, msg)
+
+        if opts.live:
+            from palp_host.live import LiveServer
+
+            live = LiveServer()
+        transport = Transport(TapBus(bus, tap), node=scenario.session.node, fd=scenario.session.fd,
+                              secret_key=opts.secret_key)
+        link = SimLink(simboard, transport) if simboard is not None else BusLink(transport)
+        session = Session(scenario, transport, pipeline, link, log=log, live=live, status=status)
+        summary = session.run()
+    finally:
+        if log is not None:
+            log.close()
+        if live is not None:
+            live.close()
+        if bus is not None:
+            bus.shutdown()
+        if simboard is not None:
+            simboard.close()
+    if log is not None:
+        summary["log"] = {"path": str(opts.log_path), **log.stats()}
+    return summary

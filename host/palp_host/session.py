@@ -1,0 +1,383 @@
+"""A palp-host session: handshake, arm, settle, tare, run, disarm — event-driven on telemetry.
+
+The board is the clock master: every telemetry frame triggers one host cycle (pipeline step,
+one set-point out). Against the simulated board the loop runs in lockstep (one board tick, one
+plant step, then the host reacts), which is deterministic and faster than real time; against a
+real board ``BusLink`` waits on the bus.
+
+The loop thread only computes and enqueues: logging happens on the writer's own thread.
+"""
+from __future__ import annotations
+
+import signal
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from palp_protocol import frames
+from palp_protocol.schema import PROTOCOL_VERSION, SCHEMA_HASH
+
+
+class SessionError(RuntimeError):
+    """The session cannot go on; the message says why (handshake, fault, lost board)."""
+
+
+# --------------------------------------------------------------------------- links
+
+
+class SimLink:
+    """Lockstep link to the in-process simulated board: each pump is one board tick."""
+
+    lockstep = True
+
+    def __init__(self, simboard, transport):
+        self.simboard = simboard
+        self.transport = transport
+
+    def pump(self, timeout_s: float) -> list:
+        self.simboard.step()
+        return self.transport.poll(0.0)
+
+    def truth(self):
+        return self.simboard.plant.truth()
+
+
+class BusLink:
+    """Link to a real board: pumping waits on the bus for up to ``timeout_s``."""
+
+    lockstep = False
+
+    def __init__(self, transport):
+        self.transport = transport
+
+    def pump(self, timeout_s: float) -> list:
+        return self.transport.poll(timeout_s)
+
+    def truth(self):
+        return None
+
+
+# --------------------------------------------------------------------------- stats
+
+
+@dataclass
+class LoopStats:
+    """Per-cycle deadline accounting."""
+
+    period_s: float
+    cycles: int = 0
+    compute_us: list = field(default_factory=list)
+    deadline_misses: int = 0
+    missed_telemetry: int = 0
+    out_of_order: int = 0
+    late_setpoints_board: int = 0
+    contact_cycles: int = 0
+    k_target_sum: float = 0.0
+    k_realized_sum: float = 0.0
+    k_samples: int = 0
+    last_seq: int | None = None
+
+    def telemetry_seq(self, seq: int) -> None:
+        if self.last_seq is not None:
+            gap = (seq - self.last_seq) & 0xFFFF
+            if gap == 0 or gap > 0x8000:
+                self.out_of_order += 1
+            elif gap > 1:
+                self.missed_telemetry += gap - 1
+        self.last_seq = seq
+
+    def cycle(self, compute_s: float) -> bool:
+        self.cycles += 1
+        self.compute_us.append(compute_s * 1e6)
+        late = compute_s > self.period_s
+        if late:
+            self.deadline_misses += 1
+        return late
+
+    def percentiles(self) -> dict:
+        if not self.compute_us:
+            return {"median_us": None, "p99_us": None, "max_us": None}
+        a = np.asarray(self.compute_us)
+        return {"median_us": float(np.median(a)), "p99_us": float(np.percentile(a, 99)),
+                "max_us": float(a.max())}
+
+
+# --------------------------------------------------------------------------- session
+
+
+class Session:
+    """One run of a scenario against a board (real or simulated).
+
+    ``log`` and ``live`` take ``write(topic, t_ns, record)`` and ``event(...)``; either may be None.
+    ``status`` is called about twice a second (wall clock) with a dict for the live status line.
+    """
+
+    def __init__(self, scenario, transport, pipeline, link, *, log=None, live=None, status=None,
+                 wall_clock=time.perf_counter):
+        self.scenario = scenario
+        self.transport = transport
+        self.pipeline = pipeline
+        self.link = link
+        self.log = log
+        self.live = live
+        self.status = status
+        self.clock = wall_clock
+        cfg = scenario.session
+        self.period_s = 1.0 / cfg.rate_hz
+        self.stats = LoopStats(self.period_s)
+        self.version = None
+        self.faults: list[dict] = []
+        self.events: list[dict] = []
+        self.board_t0_us = None
+        self.board_t_s = 0.0
+        self.setpoint_seq = 0
+        self.stop_requested = False
+        self.stop_reason = "duration reached"
+        self._last_status = 0.0
+        self._last_tel = None
+        self._last_cycle = None
+
+    # ----------------------------------------------------------------- plumbing helpers
+
+    def _t_ns(self) -> int:
+        return int(self.board_t_s * 1e9)
+
+    def _event(self, level: str, source: str, code: str, text: str) -> None:
+        ev = {"t_s": self.board_t_s, "level": level, "source": source, "code": code, "text": text}
+        self.events.append(ev)
+        if level in ("error", "fault"):
+            self.faults.append(ev)
+        if self.log is not None:
+            self.log.event(self._t_ns(), level, source, code, text)
+
+    def _write(self, topic: str, record: dict) -> None:
+        t = self._t_ns()
+        if self.log is not None:
+            self.log.write(topic, t, record)
+        if self.live is not None:
+            self.live.write(topic, t, record)
+
+    def request_stop(self, reason: str) -> None:
+        self.stop_requested = True
+        self.stop_reason = reason
+
+    # ----------------------------------------------------------------- event handling
+
+    def _handle(self, events: list, on_telemetry) -> None:
+        for ev in events:
+            if isinstance(ev, frames.Telemetry):
+                on_telemetry(ev)
+            elif isinstance(ev, frames.Rejected):
+                self._event("warning", "protocol", "rejected_frame", ev.reason)
+            else:
+                self._control_message(ev)
+
+    def _control_message(self, msg) -> None:
+        kind = msg.get_type() if hasattr(msg, "get_type") else type(msg).__name__
+        if kind == "PALP_VERSION":
+            self.version = msg
+        elif kind == "PALP_FAULT":
+            text = getattr(msg, "text", "")
+            if isinstance(text, bytes):
+                text = text.decode("ascii", "replace")
+            self._event("fault", "board", str(getattr(msg, "code", "?")),
+                        f"link {getattr(msg, 'link', '?')}: {text}".strip())
+
+    def _wait_for(self, predicate, timeout_s: float, what: str, on_telemetry=None) -> None:
+        """Pump the link until ``predicate()``; board time in lockstep, wall time otherwise."""
+        deadline_wall = self.clock() + max(timeout_s, 0.05) * (20.0 if self.link.lockstep else 1.0)
+        ticks = 0
+        max_ticks = int(timeout_s * self.scenario.session.tick_hz) + 1
+        while not predicate():
+            if self.stop_requested:
+                raise SessionError(f"stopped while waiting for {what}")
+            self._handle(self.link.pump(0.01), on_telemetry or self._passive_telemetry)
+            ticks += 1
+            if (self.link.lockstep and ticks > max_ticks) or self.clock() > deadline_wall:
+                raise SessionError(f"timed out after {timeout_s:g} s waiting for {what}")
+
+    def _passive_telemetry(self, tel) -> None:
+        self._note_time(tel)
+        self._last_tel = tel
+
+    def _note_time(self, tel) -> None:
+        if self.board_t0_us is None:
+            self.board_t0_us = tel.t_us
+        self.board_t_s = ((tel.t_us - self.board_t0_us) & 0xFFFFFFFF) * 1e-6
+
+    # ----------------------------------------------------------------- phases
+
+    def handshake(self, timeout_s: float = 1.0) -> None:
+        """Version + schema check: refuse a board that speaks another dialect, naming both."""
+        self.transport.request_version()
+        self._wait_for(lambda: self.version is not None, timeout_s, "the board's PALP_VERSION reply")
+        v = self.version
+        problems = []
+        if v.schema_hash != SCHEMA_HASH:
+            problems.append(f"schema hash: board 0x{v.schema_hash:08x}, host 0x{SCHEMA_HASH:08x}")
+        if v.protocol_version != PROTOCOL_VERSION:
+            problems.append(f"protocol version: board {v.protocol_version}, host {PROTOCOL_VERSION}")
+        if problems:
+            raise SessionError("board and host disagree on the protocol (" + "; ".join(problems)
+                               + "): flash matching firmware with `palp-host flash`")
+        self._event("info", "host", "handshake", f"board firmware {self.firmware_version()} "
+                    f"schema 0x{v.schema_hash:08x}")
+
+    def firmware_version(self) -> str:
+        v = self.version
+        if v is None:
+            return "unknown"
+        fw = getattr(v, "firmware_version", None)
+        if isinstance(fw, bytes):
+            fw = fw.decode("ascii", "replace").rstrip("\0")
+        return str(fw)
+
+    def _command(self, name: str, *params, timeout_s: float = 0.5, on_telemetry=None) -> None:
+        acks = []
+        self.transport.on_ack = acks.append if hasattr(self.transport, "on_ack") else None
+        result = self.transport.send_command(name, *params)
+        if result is not None and hasattr(result, "wait"):
+            self._wait_for(result.done, timeout_s, f"the board's ack to {name}", on_telemetry)
+            if not result.accepted:
+                raise SessionError(f"board refused {name}: {result.reason}")
+
+    # ----------------------------------------------------------------- the loop
+
+    def _cycle(self, tel) -> None:
+        """One host cycle, triggered by one telemetry frame."""
+        self._note_time(tel)
+        self.stats.telemetry_seq(tel.seq)
+        t0 = self.clock()
+        cycle = self.pipeline.step(tel, self.period_s)
+        self.setpoint_seq = (self.setpoint_seq + 1) & 0xFFFF
+        sp = frames.Setpoint(seq=self.setpoint_seq, mode=frames.MODE_POSITION, ref=cycle.ref_mm,
+                             vel_mm_s=cycle.vel_mm_s, force_ff_n=cycle.force_ff_n, flags=0)
+        self.transport.send_setpoint(sp)
+        late = self.stats.cycle(self.clock() - t0)
+        self._last_tel, self._last_cycle = tel, cycle
+        if cycle.contact is not None:
+            self.stats.contact_cycles += 1
+            if cycle.k_realized is not None and np.isfinite(cycle.k_realized):
+                self.stats.k_target_sum += float(cycle.k_target)
+                self.stats.k_realized_sum += float(cycle.k_realized)
+                self.stats.k_samples += 1
+        if self.log is not None or self.live is not None:
+            self._log_cycle(tel, sp, cycle, late)
+
+    def _log_cycle(self, tel, sp, cycle, late: bool) -> None:
+        from palp_host import topics
+
+        self._write(topics.TELEMETRY, topics.telemetry_record(tel))
+        self._write(topics.SETPOINT, topics.setpoint_record(sp))
+        for topic, record in topics.cycle_records(cycle):
+            self._write(topic, record)
+        self._write(topics.CYCLE, {"compute_us": self.stats.compute_us[-1], "late": late,
+                                   "missed_telemetry": self.stats.missed_telemetry})
+        truth = self.link.truth()
+        if truth is not None:
+            self._write(topics.TRUTH, topics.truth_record(truth))
+
+    def _status_line(self, force: bool = False) -> None:
+        if self.status is None:
+            return
+        now = self.clock()
+        if not force and now - self._last_status < 0.5:
+            return
+        self._last_status = now
+        c = self._last_cycle
+        self.status({
+            "t_s": self.board_t_s,
+            "duration_s": self.scenario.session.duration_s,
+            "cycles": self.stats.cycles,
+            "deadline_misses": self.stats.deadline_misses,
+            "missed_telemetry": self.stats.missed_telemetry,
+            "contact_mm": None if c is None or c.contact is None else list(map(float, c.contact.point_mm)),
+            "k_target": None if c is None or c.contact is None else float(c.k_target),
+            "k_realized": None if c is None or c.k_realized is None else float(c.k_realized),
+        })
+
+    def run(self) -> dict:
+        """Handshake, arm, settle, tare, run for the scenario's duration, disarm. Returns the summary."""
+        cfg = self.scenario.session
+        wall0 = self.clock()
+        old_handler = None
+        try:
+            old_handler = signal.signal(signal.SIGINT, lambda *_: self.request_stop("interrupted (Ctrl-C)"))
+        except ValueError:  # not the main thread: Ctrl-C is the caller's business
+            pass
+        armed = False
+        error = None
+        try:
+            self.handshake()
+            # Stream hold set-points at the current pose before arming: the watchdog is fed only
+            # by valid set-points, so the board must see them the moment it arms.
+            self._wait_for(lambda: self._last_tel is not None, 0.5, "first telemetry")
+            self.pipeline.reset_from(self._last_tel)
+            self._command("ARM", on_telemetry=self._cycle)
+            armed = True
+            self._event("info", "host", "armed", "board armed")
+            settle_end = self.board_t_s + cfg.settle_s
+            self._wait_for(lambda: self.board_t_s >= settle_end or self.stop_requested,
+                           cfg.settle_s + 1.0, "settling", self._cycle)
+            self.pipeline.tare()
+            self._event("info", "host", "tare", "observer tared at rest")
+            if hasattr(self.link, "simboard"):
+                self.link.simboard.start_script()
+            run_end = self.board_t_s + cfg.duration_s
+            self.run_t0_s = self.board_t_s
+            quiet = 0
+            while self.board_t_s < run_end and not self.stop_requested:
+                before = self.stats.cycles
+                self._handle(self.link.pump(3 * self.period_s), self._cycle)
+                if self.stats.cycles == before and not self.link.lockstep:
+                    quiet += 1
+                    if quiet >= 3:
+                        raise SessionError("board offline: no telemetry for 3 periods")
+                else:
+                    quiet = 0
+                self._status_line()
+        except SessionError as exc:
+            error = str(exc)
+            self._event("error", "host", "session", error)
+        finally:
+            if armed:
+                try:
+                    self._command("DISARM", timeout_s=0.2, on_telemetry=self._passive_telemetry)
+                    self._event("info", "host", "disarmed", "board disarmed")
+                except SessionError as exc:
+                    self._event("error", "host", "disarm", str(exc))
+            if old_handler is not None:
+                signal.signal(signal.SIGINT, old_handler)
+        self._status_line(force=True)
+        wall = self.clock() - wall0
+        return self.summary(wall, error)
+
+    def summary(self, wall_s: float, error: str | None) -> dict:
+        s = self.stats
+        ran = self.board_t_s - getattr(self, "run_t0_s", self.board_t_s)
+        counters = dict(getattr(self.transport, "counters", {}))
+        out = {
+            "scenario": self.scenario.name,
+            "ok": error is None,
+            "error": error,
+            "stop_reason": self.stop_reason if error is None else error,
+            "board_firmware": self.firmware_version(),
+            "simulated_s": round(self.board_t_s, 4),
+            "run_s": round(ran, 4),
+            "wall_s": round(wall_s, 3),
+            "realtime_factor": round(self.board_t_s / wall_s, 3) if wall_s > 0 else None,
+            "cycles": s.cycles,
+            "rate_hz": round(s.cycles / self.board_t_s, 1) if self.board_t_s > 0 else 0.0,
+            "target_rate_hz": self.scenario.session.rate_hz,
+            "compute": s.percentiles(),
+            "deadline_misses": s.deadline_misses,
+            "missed_telemetry": s.missed_telemetry,
+            "out_of_order_telemetry": s.out_of_order,
+            "contact_fraction": round(s.contact_cycles / s.cycles, 3) if s.cycles else 0.0,
+            "mean_k_target_n_per_mm": (s.k_target_sum / s.k_samples) if s.k_samples else None,
+            "mean_k_realized_n_per_mm": (s.k_realized_sum / s.k_samples) if s.k_samples else None,
+            "frames": counters,
+            "faults": self.faults,
+        }
+        return out

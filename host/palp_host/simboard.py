@@ -1,0 +1,64 @@
+"""The simulated board, in-process: the real firmware (palp_fw) on its sim port, driving the plant
+(palp_sim), talking CAN on a python-can ``virtual`` bus that only this process sees.
+
+This is plumbing: host algorithms never import it (nor palp_sim).
+"""
+from __future__ import annotations
+
+import itertools
+import os
+
+import can
+
+from palp_host.config import ConfigError, RigConfig, from_dict
+
+_channels = itertools.count()
+
+
+def virtual_channel() -> str:
+    """A virtual-bus channel name private to this process and this session."""
+    return f"palp-sim-{os.getpid()}-{next(_channels)}"
+
+
+class SimBoard:
+    """Plant + firmware, stepped in lockstep: ``step()`` is one board tick then one plant step."""
+
+    def __init__(self, scenario, rig: RigConfig, channel: str, secret_key: bytes | None = None):
+        import palp_sim
+        from palp_fw.board import Board
+        from palp_fw.ports.sim import SimPort
+
+        cfg = scenario.session
+        try:
+            plant_cfg = from_dict(palp_sim.PlantConfig, scenario.plant, "plant")
+            finger_cfg = from_dict(palp_sim.FingerConfig, scenario.finger, "finger")
+        except ConfigError as exc:
+            label = scenario.source_path or scenario.name
+            raise ConfigError(f"{label}: {exc}") from None
+        self.dt_s = 1.0 / cfg.tick_hz
+        self.surface = make_plant_surface(scenario)
+        self.plant = palp_sim.Plant(plant_cfg, rig, seed=cfg.seed, surface=self.surface, finger=finger_cfg)
+        self.bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+        self.port = SimPort(self.plant, self.bus, fd=cfg.fd)
+        self.board = Board(self.port, node=cfg.node, tick_hz=int(cfg.tick_hz),
+                           telemetry_every=cfg.telemetry_every, fd=cfg.fd, secret_key=secret_key)
+
+    def step(self) -> None:
+        self.board.tick()
+        self.plant.step(self.dt_s)
+
+    def start_script(self) -> None:
+        """Start the finger script now (after the host has settled and tared)."""
+        self.plant.finger.start(self.plant.truth().t_s)
+
+    def close(self) -> None:
+        self.bus.shutdown()
+
+
+def make_plant_surface(scenario):
+    import palp_sim.surfaces as surfaces
+
+    m = scenario.model
+    if m.surface == "sphere":
+        return surfaces.Sphere(m.sphere_radius_mm, m.sphere_centre_mm)
+    return surfaces.from_mesh_file(scenario.mesh_path, m.mesh_offset_mm)

@@ -1,0 +1,233 @@
+"""Control plane, host side: MAVLink 2 packets (mavgen codec, signing) segmented over CAN.
+
+API:
+    TAIL_SOT, TAIL_EOT, TAIL_TOGGLE, TAIL_TID        the tail byte (protocol/README.md)
+    segment(packet, transfer_id, fd) -> list[bytes]   CAN data of each frame, tail byte last
+    Reassembler(timeout_s=0.1)
+        .feed(can_id, data, t_s) -> bytes | Rejected | None     None: more frames needed
+        .counters: transfers, timeout, no_start, toggle, overflow, empty, bad_packet
+    ControlPlane(node, fd=True, secret_key=None, link_id=0, sysid=255, compid=190)
+        .pack(msg) -> bytes                            signed when a key is set
+        .frames(msg) -> list[can.Message]              on the CTRL_DOWN id of node
+        .decode(packet) -> MAVLink_message | Rejected  never raises
+        .counters: packets_rx, bad_crc, bad_packet, unknown_msg, signed_rx, unsigned_rx
+    signing_timestamp(unix_s) -> int                   10 us units since 2015-01-01 UTC
+
+Every message that changes board state is signed when a key is set (the host signs everything
+it sends: simpler, and the board only checks what it must). Messages from the board are
+accepted signed or unsigned; the board is the one that enforces signing.
+"""
+from __future__ import annotations
+
+import time
+
+import can
+
+from palp_protocol import ids
+from palp_protocol.frames import FD_LENGTHS, Rejected
+from palp_protocol.generated import palpation as mav
+
+TAIL_SOT = 0x80
+TAIL_EOT = 0x40
+TAIL_TOGGLE = 0x20
+TAIL_TID = 0x1F
+MAX_PACKET = 10 + 255 + 2 + 13
+HOST_SYSID = 255
+HOST_COMPID = 190
+BOARD_COMPID = 1
+_EPOCH_2015 = 1420070400
+
+
+def signing_timestamp(unix_s: float) -> int:
+    """MAVLink signing timestamp: 10 us units since 2015-01-01 00:00 UTC."""
+    return max(0, int((unix_s - _EPOCH_2015) * 100_000))
+
+
+def segment(packet: bytes, transfer_id: int, fd: bool) -> list[bytes]:
+    """Split a packet into frame payloads: 7 (classic) or 63 (FD) bytes plus the tail byte.
+
+    On CAN FD the last frame is padded with zeros *before* the tail byte up to a valid FD
+    length; the receiver strips the padding using the packet's own length field.
+    """
+    if not packet:
+        raise ValueError("cannot segment an empty packet")
+    chunk = 63 if fd else 7
+    tid = transfer_id & TAIL_TID
+    out = []
+    parts = [packet[i:i + chunk] for i in range(0, len(packet), chunk)]
+    for k, part in enumerate(parts):
+        tail = tid | (TAIL_TOGGLE if k % 2 else 0)
+        if k == 0:
+            tail |= TAIL_SOT
+        if k == len(parts) - 1:
+            tail |= TAIL_EOT
+        body = bytes(part)
+        if fd and len(body) + 1 > 8:
+            size = next(s for s in FD_LENGTHS if s >= len(body) + 1)
+            body += bytes(size - 1 - len(body))
+        out.append(body + bytes([tail]))
+    return out
+
+
+def packet_length(buf: bytes) -> int | None:
+    """Total length of the MAVLink 2 packet starting buf, from its header; None if not one."""
+    if len(buf) < 3 or buf[0] != mav.PROTOCOL_MARKER_V2:
+        return None
+    return 10 + buf[1] + 2 + (13 if buf[2] & mav.MAVLINK_IFLAG_SIGNED else 0)
+
+
+class _Stream:
+    __slots__ = ("buf", "tid", "toggle", "t_start")
+
+    def __init__(self, tid: int, t_start: float) -> None:
+        self.buf = bytearray()
+        self.tid = tid
+        self.toggle = 0
+        self.t_start = t_start
+
+
+class Reassembler:
+    """Joins tail-byte frames into packets, one transfer in flight per CAN id.
+
+    Never raises: every frame that cannot be used returns a Rejected and bumps a counter.
+    """
+
+    COUNTERS = ("transfers", "timeout", "no_start", "toggle", "overflow", "empty", "bad_packet")
+
+    def __init__(self, timeout_s: float = 0.1) -> None:
+        self.timeout_s = timeout_s
+        self._streams: dict[int, _Stream] = {}
+        self.counters = dict.fromkeys(self.COUNTERS, 0)
+
+    def _reject(self, counter: str, reason: str, can_id, data) -> Rejected:
+        self.counters[counter] += 1
+        return Rejected(reason, can_id, bytes(data))
+
+    def expire(self, t_s: float) -> int:
+        """Drop transfers older than the timeout; returns how many (counted as timeout)."""
+        old = [k for k, s in self._streams.items() if t_s - s.t_start > self.timeout_s]
+        for k in old:
+            del self._streams[k]
+        self.counters["timeout"] += len(old)
+        return len(old)
+
+    def feed(self, can_id: int, data, t_s: float) -> bytes | Rejected | None:
+        try:
+            data = bytes(data)
+        except Exception:
+            return self._reject("empty", "frame data is not bytes", can_id, b"")
+        if not data:
+            return self._reject("empty", "control-plane frame without a tail byte", can_id, data)
+        tail = data[-1]
+        sot, eot = bool(tail & TAIL_SOT), bool(tail & TAIL_EOT)
+        tog, tid = 1 if tail & TAIL_TOGGLE else 0, tail & TAIL_TID
+        st = self._streams.get(can_id)
+        if st is not None and t_s - st.t_start > self.timeout_s:
+            del self._streams[can_id]
+            self.counters["timeout"] += 1
+            st = None
+            if not sot:
+                return Rejected("transfer timed out", can_id, data)
+        if sot:
+            if tog:
+                self._streams.pop(can_id, None)
+                return self._reject("toggle", "start frame with the toggle bit set", can_id, data)
+            st = self._streams[can_id] = _Stream(tid, t_s)
+        elif st is None:
+            return self._reject("no_start", "frame of no transfer in progress (start missed)", can_id, data)
+        elif tog == st.toggle or tid != st.tid:
+            del self._streams[can_id]
+            return self._reject("toggle", f"toggle/transfer-id out of order (tid {tid}, expected {st.tid})",
+                                can_id, data)
+        st.toggle = tog
+        st.buf += data[:-1]
+        if len(st.buf) > MAX_PACKET + 63:
+            del self._streams[can_id]
+            return self._reject("overflow", f"transfer longer than {MAX_PACKET} bytes", can_id, data)
+        if not eot:
+            return None
+        del self._streams[can_id]
+        buf = bytes(st.buf)
+        total = packet_length(buf)
+        if total is None:
+            return self._reject("bad_packet", "transfer is not a MAVLink 2 packet", can_id, buf)
+        if total > len(buf):
+            return self._reject("bad_packet", f"transfer holds {len(buf)} of the packet's {total} bytes",
+                                can_id, buf)
+        if any(buf[total:]):
+            return self._reject("bad_packet", "bytes after the packet are not zero padding", can_id, buf)
+        self.counters["transfers"] += 1
+        return buf[:total]
+
+
+class _NullFile:
+    def write(self, b) -> None:  # mavgen's MAVLink wants a file; we send frames ourselves
+        pass
+
+
+class ControlPlane:
+    """MAVLink 2 packing/parsing for one board, using the mavgen-generated codec."""
+
+    COUNTERS = ("packets_tx", "packets_rx", "bad_crc", "bad_packet", "unknown_msg", "signed_rx", "unsigned_rx")
+
+    def __init__(self, node: int, fd: bool = True, secret_key: bytes | None = None, link_id: int = 0,
+                 sysid: int = HOST_SYSID, compid: int = HOST_COMPID, clock=time.time) -> None:
+        ids.make_id(ids.CLASS_CTRL_DOWN, 0, node)  # validates node
+        self.node = node
+        self.fd = fd
+        self.mav = mav.MAVLink(_NullFile(), srcSystem=sysid, srcComponent=compid)
+        self.mav.signing.allow_unsigned_callback = lambda _mav, _msgid: True
+        self.transfer_id = 0
+        self.counters = dict.fromkeys(self.COUNTERS, 0)
+        self._clock = clock
+        self.set_key(secret_key, link_id)
+
+    def set_key(self, secret_key: bytes | None, link_id: int = 0) -> None:
+        """Sign outgoing packets with this 32-byte key (None: unsigned)."""
+        if secret_key is not None:
+            secret_key = bytes(secret_key)
+            if len(secret_key) != 32:
+                raise ValueError(f"a MAVLink 2 signing key has 32 bytes, got {len(secret_key)}")
+        s = self.mav.signing
+        s.secret_key = secret_key
+        s.sign_outgoing = secret_key is not None
+        s.link_id = link_id & 0xFF
+        s.timestamp = max(s.timestamp, signing_timestamp(self._clock()))
+
+    @property
+    def signing(self) -> bool:
+        return self.mav.signing.secret_key is not None
+
+    def pack(self, msg) -> bytes:
+        buf = bytes(msg.pack(self.mav))
+        self.mav.seq = (self.mav.seq + 1) % 256
+        self.counters["packets_tx"] += 1
+        return buf
+
+    def frames(self, msg, to_board: bool = True) -> list[can.Message]:
+        packet = self.pack(msg)
+        cid = ids.ctrl_id(self.node, to_board)
+        tid = self.transfer_id
+        self.transfer_id = (tid + 1) & TAIL_TID
+        return [can.Message(arbitration_id=cid, is_extended_id=True, data=d, is_fd=self.fd,
+                            bitrate_switch=self.fd) for d in segment(packet, tid, self.fd)]
+
+    def decode(self, packet: bytes):
+        """A generated MAVLink_message, or Rejected (counted) for anything else."""
+        try:
+            msg = self.mav.decode(bytearray(packet))
+        except mav.MAVError as exc:
+            text = str(exc.message if hasattr(exc, "message") else exc)
+            key = "bad_crc" if "CRC" in text else "bad_packet"
+            self.counters[key] += 1
+            return Rejected(f"control-plane packet: {text}", None, bytes(packet))
+        except Exception as exc:
+            self.counters["bad_packet"] += 1
+            return Rejected(f"control-plane packet: {exc}", None, bytes(packet))
+        if isinstance(msg, mav.MAVLink_unknown) or msg.get_msgId() not in mav.mavlink_map:
+            self.counters["unknown_msg"] += 1
+            return Rejected(f"control-plane message id {msg.get_msgId()} is not in the dialect", None,
+                            bytes(packet))
+        self.counters["packets_rx"] += 1
+        self.counters["signed_rx" if packet[2] & mav.MAVLINK_IFLAG_SIGNED else "unsigned_rx"] += 1
+        return msg

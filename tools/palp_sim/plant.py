@@ -1,0 +1,638 @@
+"""The plant: rigid 6-DOF platform + tissue model on six pneumatic cylinders, valves, sensors in
+raw counts, and the virtual finger.
+
+Integration: fixed sub-step h = ``PlantConfig.substep_s`` (default 0.5 ms); ``step(dt)`` takes
+ceil(dt/h) equal sub-steps. Per sub-step, in this order:
+
+1. legs, cylinder forces (pressures, friction, end stops) and the finger contact from the state;
+2. semi-implicit (symplectic) Euler for the rigid body: velocities first (Newton-Euler about the
+   centre of mass, Euler's equations in body axes), the fingertip likewise;
+3. chamber pressures with the NEW leg velocities, by a linearly implicit Euler step per chamber
+   (the laminar-region and choked-exhaust flows are stiff: τ ≈ 0.3 ms at 2.6 cm³), which makes
+   the (velocity, pressure) air-spring pair symplectic and energy-stable;
+4. positions; the orientation by an exact Rodrigues rotation of ω·h.
+
+Valve spools / regulator pilots are first-order lags integrated exactly (exponential).
+Everything is plain Python floats: for 6 cylinders this beats numpy's per-call overhead.
+Internally: mm, s, kg, N, N·mm, absolute kPa.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from palp_host.config import RigConfig
+
+from .config import FingerConfig, PlantConfig
+from .finger import VirtualFinger
+from .geometry import matrix_rpy
+from .pneumatics import Orifice, chamber_flow, flow_coefficient, pressure_gain
+
+_NOISE_BLOCK = 4096
+
+
+@dataclass(frozen=True)
+class Truth:
+    """Ground truth at one instant (arrays are copies)."""
+
+    t_s: float
+    pose: np.ndarray
+    """h = [x, y, z, φ, θ, ψ] of the platform frame, mm, rad (R = Rz(φ)Ry(θ)Rx(ψ))."""
+    velocity: np.ndarray
+    """[vx, vy, vz] of the platform-frame origin (mm/s) and [ωx, ωy, ωz] (rad/s), world axes."""
+    contact_point: np.ndarray | None
+    """Contact point on the model surface, platform frame, mm; None when not touching."""
+    contact_force: np.ndarray
+    """Force of the finger ON the model, world axes, N (zero when not touching)."""
+    link_mm: np.ndarray
+    """ℓ, piston displacement from fully retracted, mm (6,)."""
+    leg_lengths: np.ndarray
+    """Joint-to-joint leg lengths, mm (6,) = retracted length + ℓ."""
+    link_force_n: np.ndarray
+    """Pneumatic link force p1·A1 − p2·A2 (gauge), N (6,); positive pushes the leg longer."""
+    p1_kpa: np.ndarray
+    """Head-side chamber pressures, kPa gauge (6,)."""
+    p2_kpa: np.ndarray
+    """Rod-side chamber pressures, kPa gauge (6,)."""
+    finger_mm: np.ndarray
+    """Fingertip pad centre, world frame, mm."""
+
+    @property
+    def h(self) -> np.ndarray:
+        return self.pose
+
+
+class Plant:
+    """The simulated rig. See the module docstring for the integration scheme.
+
+    ``surface`` is a :mod:`palp_sim.surfaces` object in the platform frame (default: seed 1's
+    hemisphere, r = 85.4 mm at the hand origin); ``finger`` configures the virtual operator.
+    """
+
+    def __init__(self, cfg: PlantConfig, rig: RigConfig, seed: int, surface=None,
+                 finger: FingerConfig | None = None):
+        from .surfaces import Sphere
+
+        self.cfg = cfg
+        self.rig = rig
+        self.seed = int(seed)
+        self.surface = surface if surface is not None else Sphere(85.4, (0.0, 0.0, 0.0))
+        self.finger = VirtualFinger(finger if finger is not None else FingerConfig(), self.surface)
+        self._rng = np.random.default_rng(self.seed)
+        self._noise = []
+        self._noise_i = 0
+
+        g = rig.geometry
+        cyl = rig.cylinder
+        self.A1 = cyl.head_area_mm2
+        self.A2 = cyl.rod_area_mm2
+        self.stroke = g.stroke_mm
+        self.L0 = g.retracted_length_mm
+        self.patm = cfg.atmosphere_kpa
+        self.ps = cfg.supply_kpa + cfg.atmosphere_kpa
+        self.V1_0 = cfg.dead_volume_head_mm3 + cfg.tubing_volume_mm3
+        self.V2_0 = cfg.dead_volume_rod_mm3 + cfg.tubing_volume_mm3
+        self.n = cfg.polytropic_n
+        self.gain = pressure_gain(cfg.polytropic_n, cfg.temperature_k)
+        self.orifice = Orifice(cfg.critical_ratio, cfg.laminar_ratio)
+        self.kC = flow_coefficient(cfg.sonic_conductance_dm3_s_bar, cfg.temperature_k)
+        self.kL = self.kC * cfg.centre_leak_fraction
+        self.kR = flow_coefficient(cfg.regulator_conductance_dm3_s_bar, cfg.temperature_k)
+        self.servo = cfg.valve == "servo"
+
+        com = [float(v) for v in cfg.com_mm]
+        self.com_b = com
+        self.B = [tuple(map(float, b)) for b in g.base_joints_mm]
+        self.Q = [tuple(float(p[k]) - com[k] for k in range(3)) for p in g.platform_joints_mm]
+        # per leg: index, joint offset from the centre of mass (platform axes), base joint (world)
+        self._legc = [(i, *self.Q[i], *self.B[i]) for i in range(6)]
+        self.mass = cfg.mass_kg
+        self.I = [float(v) for v in cfg.inertia_kgmm2]
+        self.grav = [float(v) for v in cfg.gravity_mm_s2]
+
+        # state: centre of mass (world, mm, mm/s), rotation (rows), angular velocity (world, rad/s)
+        self.t = 0.0
+        self.c = [com[0], com[1], com[2]]
+        self.v = [0.0, 0.0, 0.0]
+        self.R = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+        self.w = [0.0, 0.0, 0.0]
+        self.acc = [0.0, 0.0, 0.0]
+        self.p1 = [self.patm] * 6
+        self.p2 = [self.patm] * 6
+        self.spool = [0.0] * 6
+        self.u = [0.0] * 6  # servo: spool command −1..1; regulator: head set-point, absolute kPa
+        self.pilot = [self.patm] * 6
+        self.rod_set = cfg.rod_side_kpa + self.patm
+        self._counts = [2048] * 6
+        self.ell = [0.0] * 6
+        self.legF = [0.0] * 6
+        self.contact_p = None
+        self.contact_f = (0.0, 0.0, 0.0)
+        self._geom = [[0.0] * 7 for _ in range(6)]  # per leg: ux, uy, uz, rx, ry, rz, ell
+        self._steps = 0
+        self._wall0 = None
+        self._anchor = None  # friction stick point, platform frame
+        self._contact_w = (0.0, 0.0, 0.0)
+        self._balance_at_home()
+        self._ft_zero = None
+        if cfg.ft_fitted and cfg.ft_tare:
+            self._ft_zero = self._ft_wrench()
+
+    # ------------------------------------------------------------------ set-up
+    def _balance_at_home(self) -> None:
+        """Head pressures such that the legs hold the platform at home (rod side preset)."""
+        self._legs()
+        A = np.zeros((6, 6))
+        for i, gi in enumerate(self._geom):
+            ux, uy, uz, rx, ry, rz, ell = gi
+            A[:3, i] = (ux, uy, uz)
+            A[3:, i] = (ry * uz - rz * uy, rz * ux - rx * uz, rx * uy - ry * ux)
+        rhs = np.zeros(6)
+        rhs[:3] = [-self.mass * gk * 1e-3 for gk in self.grav]  # N (kg·mm/s² · 1e-3)
+        F = np.linalg.solve(A, rhs)
+        rod = self.cfg.start_rod_kpa if self.servo else self.cfg.rod_side_kpa
+        for i in range(6):
+            p1g = (F[i] * 1e3 + rod * self.A2) / self.A1
+            self.p1[i] = p1g + self.patm
+            self.p2[i] = rod + self.patm
+            self.pilot[i] = self.p1[i]
+            if not self.servo:
+                self.u[i] = self.p1[i]
+                self._counts[i] = int(round(min(max(p1g, 0.0), 500.0) / 500.0 * 4095))
+        self.ell = [g[6] for g in self._geom]
+
+    def _legs(self) -> None:
+        R, c = self.R, self.c
+        for i in range(6):
+            qx, qy, qz = self.Q[i]
+            bx, by, bz = self.B[i]
+            rx = R[0][0] * qx + R[0][1] * qy + R[0][2] * qz
+            ry = R[1][0] * qx + R[1][1] * qy + R[1][2] * qz
+            rz = R[2][0] * qx + R[2][1] * qy + R[2][2] * qz
+            dx, dy, dz = c[0] + rx - bx, c[1] + ry - by, c[2] + rz - bz
+            L = math.sqrt(dx * dx + dy * dy + dz * dz)
+            gi = self._geom[i]
+            gi[0], gi[1], gi[2], gi[3], gi[4], gi[5], gi[6] = dx / L, dy / L, dz / L, rx, ry, rz, L - self.L0
+
+    # ------------------------------------------------------------------ board I/O (raw counts)
+    def _normal(self) -> float:
+        if self._noise_i >= len(self._noise):
+            self._noise = self._rng.standard_normal(_NOISE_BLOCK).tolist()
+            self._noise_i = 0
+        v = self._noise[self._noise_i]
+        self._noise_i += 1
+        return v
+
+    def read_encoders(self, out6) -> None:
+        """ℓ in counts of ``encoder_mm_per_count`` (0 = fully retracted), clamped to the stroke."""
+        q = self.rig.sensors.encoder_mm_per_count
+        top = int(round(self.stroke / q))
+        sd = self.cfg.encoder_noise_mm if self.cfg.noise else 0.0
+        for i in range(6):
+            ell = self.ell[i]
+            if sd > 0.0:
+                ell += sd * self._normal()
+            c = int(math.floor(ell / q + 0.5))
+            out6[i] = 0 if c < 0 else (top if c > top else c)
+
+    def read_pressures(self, out12) -> None:
+        """p1[0..5] then p2[0..5], 12-bit counts over 0…full scale kPa gauge, with sensor noise."""
+        s = self.rig.sensors
+        top = (1 << s.pressure_bits) - 1
+        scale = top / s.pressure_full_scale_kpa
+        noisy = self.cfg.noise
+        sd = self.cfg.pressure_noise_kpa
+        patm = self.patm
+        for i in range(12):
+            p = (self.p1[i] if i < 6 else self.p2[i - 6]) - patm
+            if noisy:
+                x = (p + sd * self._normal()) * scale
+                c = int(math.floor(x + 0.5))
+            else:
+                c = int(math.floor(p * scale + 0.5))
+            out12[i] = 0 if c < 0 else (top if c > top else c)
+
+    def read_ft(self, out6) -> bool:
+        """F/T counts (int16; 1 mN, 0.1 N·mm per count by default) of the load the model puts on the
+        sensor, sensor frame = platform axes at ``ft_mount_mm``; False when no sensor is fitted."""
+        if not self.cfg.ft_fitted:
+            return False
+        w = self._ft_wrench()
+        if self._ft_zero is not None:
+            w = [a - b for a, b in zip(w, self._ft_zero, strict=True)]
+        s = self.rig.sensors
+        cfg = self.cfg
+        for k in range(6):
+            q = s.ft_force_n_per_count if k < 3 else s.ft_torque_nmm_per_count
+            x = w[k]
+            if cfg.noise:
+                x += (cfg.ft_force_noise_n if k < 3 else cfg.ft_torque_noise_nmm) * self._normal()
+            c = int(math.floor(x / q + 0.5))
+            out6[k] = -32768 if c < -32768 else (32767 if c > 32767 else c)
+        return True
+
+    def _ft_wrench(self) -> list[float]:
+        """Wrench on the sensor (platform axes, N and N·mm about the mount): finger force plus the
+        model's weight and its inertial load m·(g − a) at its centre of mass (rotational inertia of
+        the model itself is neglected)."""
+        R = self.R
+        cfg = self.cfg
+        m = cfg.model_mass_kg * 1e-3  # kg -> N per mm/s²
+        lx = m * (self.grav[0] - self.acc[0])
+        ly = m * (self.grav[1] - self.acc[1])
+        lz = m * (self.grav[2] - self.acc[2])
+
+        def to_plat(x, y, z):
+            return (R[0][0] * x + R[1][0] * y + R[2][0] * z,
+                    R[0][1] * x + R[1][1] * y + R[2][1] * z,
+                    R[0][2] * x + R[1][2] * y + R[2][2] * z)
+
+        mnt = cfg.ft_mount_mm
+        F = list(to_plat(lx, ly, lz))
+        arm = [cfg.model_com_mm[k] - mnt[k] for k in range(3)]
+        T = [arm[1] * F[2] - arm[2] * F[1], arm[2] * F[0] - arm[0] * F[2], arm[0] * F[1] - arm[1] * F[0]]
+        if self.contact_p is not None:
+            f = to_plat(*self.contact_f)
+            a = [self.contact_p[k] - mnt[k] for k in range(3)]
+            F = [F[k] + f[k] for k in range(3)]
+            T[0] += a[1] * f[2] - a[2] * f[1]
+            T[1] += a[2] * f[0] - a[0] * f[2]
+            T[2] += a[0] * f[1] - a[1] * f[0]
+        return F + T
+
+    def write_valves(self, counts6) -> None:
+        """12-bit valve DAC counts. Servo: 2048 = centre, 4095 = full supply→chamber 1 and
+        chamber 2→exhaust, 0 = the reverse. Regulator: 0…4095 = 0…500 kPa gauge head set-point."""
+        if len(counts6) != 6:
+            raise ValueError(f"write_valves: expected 6 valve counts, got {len(counts6)}")
+        top = (1 << self.rig.sensors.valve_bits) - 1
+        for i in range(6):
+            c = counts6[i]
+            if not isinstance(c, int) or c < 0 or c > top:
+                raise ValueError(f"write_valves: link {i} count {c!r} is not an integer in 0..{top}")
+            self._counts[i] = c
+            if self.servo:
+                x = (c - 2048) / 2047.0
+                self.u[i] = -1.0 if x < -1.0 else x
+            else:
+                p = c * (500.0 / top) + self.patm
+                self.u[i] = p if p < self.ps else self.ps
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, dt_s: float) -> None:
+        """Advance by dt_s seconds in equal sub-steps of at most ``substep_s``."""
+        if not dt_s > 0.0 or dt_s > 1.0:
+            raise ValueError(f"Plant.step: dt_s must be in (0, 1] s, got {dt_s!r}")
+        n = int(math.ceil(dt_s / self.cfg.substep_s - 1e-9))
+        h = dt_s / n
+        f = self.finger
+        o = self.origin()
+        f.update(self.t, self.R, o)
+        a_sp = 1.0 - math.exp(-h / (self.cfg.spool_lag_s if self.servo else self.cfg.regulator_lag_s))
+        for _ in range(n):
+            self._substep(h, a_sp)
+        if self.cfg.pace_realtime:
+            self._pace()
+
+    def _pace(self) -> None:
+        now = time.perf_counter()
+        if self._wall0 is None:
+            self._wall0 = now - self.t
+        ahead = self.t - (now - self._wall0)
+        if ahead > 0.0:
+            time.sleep(ahead)
+
+    def _substep(self, h: float, a_sp: float) -> None:
+        cfg = self.cfg
+        R, c, v, w = self.R, self.c, self.v, self.w
+        r00, r01, r02 = R[0]
+        r10, r11, r12 = R[1]
+        r20, r21, r22 = R[2]
+        cx, cy, cz = c
+        vx, vy, vz = v
+        wx, wy, wz = w
+        patm, ps = self.patm, self.ps
+        A1, A2 = self.A1, self.A2
+        A1e, A2e = A1 * 1e-3, A2 * 1e-3  # kPa·mm² -> N
+        fc, fv, vs = cfg.coulomb_n, cfg.viscous_n_s_per_mm, cfg.friction_velocity_mm_s
+        fs, vst = cfg.stribeck_n, cfg.stribeck_velocity_mm_s
+        kst, cst = cfg.end_stop_n_per_mm, cfg.end_stop_n_s_per_mm
+        stroke, L0 = self.stroke, self.L0
+        gain, n = self.gain, self.n
+        V10, V20 = self.V1_0, self.V2_0
+        orf = self.orifice
+        b, r_lam, slope = orf.b, orf.r_lam, orf.slope_lam
+        servo = self.servo
+        kC, kL = self.kC, self.kL
+        u, sp, pilot = self.u, self.spool, self.pilot
+        p1, p2, legF, ell_out = self.p1, self.p2, self.legF, self.ell
+        inv_vs = 1.0 / vs
+
+        # finger contact from the current state (force of the finger on the model at the contact)
+        fin = self.finger
+        ffx, ffy, ffz = self._contact(h)
+        ax, ay, az = fin.arm_force()
+        if self.contact_p is not None:
+            Fx, Fy, Fz = self.contact_f
+            px, py, pz = self._contact_w
+            qx, qy, qz = px - cx, py - cy, pz - cz
+            Tx = qy * Fz - qz * Fy
+            Ty = qz * Fx - qx * Fz
+            Tz = qx * Fy - qy * Fx
+        else:
+            Fx = Fy = Fz = Tx = Ty = Tz = 0.0
+
+        for i, qx, qy, qz, bx, by, bz in self._legc:
+            # leg geometry and rate from the current pose and velocity
+            rx = r00 * qx + r01 * qy + r02 * qz
+            ry = r10 * qx + r11 * qy + r12 * qz
+            rz = r20 * qx + r21 * qy + r22 * qz
+            dx, dy, dz = cx + rx - bx, cy + ry - by, cz + rz - bz
+            L = math.sqrt(dx * dx + dy * dy + dz * dz)
+            ux, uy, uz = dx / L, dy / L, dz / L
+            ell = L - L0
+            ell_out[i] = ell
+            ld = ux * (vx + wy * rz - wz * ry) + uy * (vy + wz * rx - wx * rz) + uz * (vz + wx * ry - wy * rx)
+
+            # chambers: polytropic dp/dt = nRT/V·ṁ − n·p/V·dV/dt, linearly implicit in p
+            e = ell if ell > 0.0 else 0.0
+            e = e if e < stroke else stroke
+            V1 = V10 + A1 * e
+            V2 = V20 + A2 * (stroke - e)
+            a, q = p1[i], p2[i]
+            if servo:
+                s = sp[i] + (u[i] - sp[i]) * a_sp
+                sp[i] = s
+                if s >= 0.0:
+                    m1, dm1 = chamber_flow(kC * s + kL, kL, ps, a, patm, b, r_lam, slope)
+                    m2, dm2 = chamber_flow(kL, kC * s + kL, ps, q, patm, b, r_lam, slope)
+                else:
+                    m1, dm1 = chamber_flow(kL, kL - kC * s, ps, a, patm, b, r_lam, slope)
+                    m2, dm2 = chamber_flow(kL - kC * s, kL, ps, q, patm, b, r_lam, slope)
+            else:
+                pr = pilot[i] + (u[i] - pilot[i]) * a_sp
+                pilot[i] = pr
+                m1, dm1 = self._regulator(pr, a)
+                m2, dm2 = self._regulator(self.rod_set, q)
+            dv1 = n * A1 * ld / V1
+            dv2 = -n * A2 * ld / V2
+            r1 = gain * m1 / V1 - a * dv1
+            j1 = gain * dm1 / V1 - dv1
+            r2 = gain * m2 / V2 - q * dv2
+            j2 = gain * dm2 / V2 - dv2
+            a = a + h * r1 / (1.0 - h * j1) if j1 < 0.0 else a + h * r1
+            q = q + h * r2 / (1.0 - h * j2) if j2 < 0.0 else q + h * r2
+            if a < 1.0:
+                a = 1.0
+            if q < 1.0:
+                q = 1.0
+            p1[i], p2[i] = a, q
+
+            # link force from the new pressures, friction, end stops
+            F = (a - patm) * A1e - (q - patm) * A2e
+            legF[i] = F
+            th = math.tanh(ld * inv_vs)
+            F -= fc * th + fv * ld
+            if fs > 0.0:
+                F -= fs * math.exp(-(ld / vst) ** 2) * th
+            if ell < 0.0:
+                st = -kst * ell - cst * ld
+                if st > 0.0:
+                    F += st
+            elif ell > stroke:
+                st = -kst * (ell - stroke) - cst * ld
+                if st < 0.0:
+                    F += st
+            Fx += F * ux
+            Fy += F * uy
+            Fz += F * uz
+            Tx += F * (ry * uz - rz * uy)
+            Ty += F * (rz * ux - rx * uz)
+            Tz += F * (rx * uy - ry * ux)
+
+        # rigid body, symplectic Euler: velocities, then positions (1000: N/kg -> mm/s²)
+        g = self.grav
+        im = 1000.0 / self.mass
+        acc = self.acc
+        acc[0], acc[1], acc[2] = Fx * im + g[0], Fy * im + g[1], Fz * im + g[2]
+        vx += h * acc[0]
+        vy += h * acc[1]
+        vz += h * acc[2]
+        # Euler's equations in body axes (1000: N·mm -> kg·mm²/s²)
+        bx = r00 * wx + r10 * wy + r20 * wz
+        by = r01 * wx + r11 * wy + r21 * wz
+        bz = r02 * wx + r12 * wy + r22 * wz
+        tx = 1000.0 * (r00 * Tx + r10 * Ty + r20 * Tz)
+        ty = 1000.0 * (r01 * Tx + r11 * Ty + r21 * Tz)
+        tz = 1000.0 * (r02 * Tx + r12 * Ty + r22 * Tz)
+        Ix, Iy, Iz = self.I
+        bx += h * (tx - (Iz - Iy) * by * bz) / Ix
+        by += h * (ty - (Ix - Iz) * bz * bx) / Iy
+        bz += h * (tz - (Iy - Ix) * bx * by) / Iz
+        wx = r00 * bx + r01 * by + r02 * bz
+        wy = r10 * bx + r11 * by + r12 * bz
+        wz = r20 * bx + r21 * by + r22 * bz
+        c[0], c[1], c[2] = cx + h * vx, cy + h * vy, cz + h * vz
+        v[0], v[1], v[2] = vx, vy, vz
+        w[0], w[1], w[2] = wx, wy, wz
+        ang = math.sqrt(wx * wx + wy * wy + wz * wz) * h
+        if ang > 0.0:
+            # R <- Rot(k, ang)·R (Rodrigues): the world-frame angular velocity turns the platform
+            kx, ky, kz = wx * h / ang, wy * h / ang, wz * h / ang
+            sn, cs = math.sin(ang), math.cos(ang)
+            t = 1.0 - cs
+            m00, m01, m02 = cs + kx * kx * t, kx * ky * t - kz * sn, kx * kz * t + ky * sn
+            m10, m11, m12 = ky * kx * t + kz * sn, cs + ky * ky * t, ky * kz * t - kx * sn
+            m20, m21, m22 = kz * kx * t - ky * sn, kz * ky * t + kx * sn, cs + kz * kz * t
+            R[0] = [m00 * r00 + m01 * r10 + m02 * r20, m00 * r01 + m01 * r11 + m02 * r21,
+                    m00 * r02 + m01 * r12 + m02 * r22]
+            R[1] = [m10 * r00 + m11 * r10 + m12 * r20, m10 * r01 + m11 * r11 + m12 * r21,
+                    m10 * r02 + m11 * r12 + m12 * r22]
+            R[2] = [m20 * r00 + m21 * r10 + m22 * r20, m20 * r01 + m21 * r11 + m22 * r21,
+                    m20 * r02 + m21 * r12 + m22 * r22]
+
+        # fingertip
+        fim = 1000.0 / fin.cfg.mass_kg
+        fvel, x = fin.v, fin.x
+        fvel[0] += h * (ax + ffx) * fim
+        fvel[1] += h * (ay + ffy) * fim
+        fvel[2] += h * (az + ffz) * fim
+        x[0] += h * fvel[0]
+        x[1] += h * fvel[1]
+        x[2] += h * fvel[2]
+
+        self.t += h
+        self._steps += 1
+        if self._steps % 2000 == 0:
+            self._orthonormalize()
+
+    def _regulator(self, set_abs: float, p: float) -> tuple[float, float]:
+        """Mass flow into a chamber from a proportional regulator at set-point set_abs (kPa abs) and
+        its derivative: main stage opening s = clip((set − p)/band, −1, 1), ISO 6358 flow from
+        supply (s > 0) or to exhaust (s < 0) through conductance |s|·C_reg."""
+        band = self.cfg.regulator_band_kpa
+        s = (set_abs - p) / band
+        ds = -1.0 / band
+        if s >= 1.0:
+            s, ds = 1.0, 0.0
+        elif s <= -1.0:
+            s, ds = -1.0, 0.0
+        o = self.orifice
+        if s >= 0.0:
+            m, dm = chamber_flow(self.kR, 0.0, self.ps, p, self.patm, o.b, o.r_lam, o.slope_lam)
+        else:
+            m, dm = chamber_flow(0.0, self.kR, self.ps, p, self.patm, o.b, o.r_lam, o.slope_lam)
+            m, dm = -m, -dm  # outflow magnitude; s < 0 restores the sign
+        return s * m, s * dm + ds * m
+
+    def _contact(self, h: float) -> tuple[float, float, float]:
+        """Pad–model contact: penalty along the normal + stick/slip friction. Returns the force ON
+        the finger (world); stores the force on the model and the contact point."""
+        fin = self.finger
+        fc = fin.cfg
+        R, c = self.R, self.c
+        cb = self.com_b
+        # platform origin (world)
+        ox = c[0] - (R[0][0] * cb[0] + R[0][1] * cb[1] + R[0][2] * cb[2])
+        oy = c[1] - (R[1][0] * cb[0] + R[1][1] * cb[1] + R[1][2] * cb[2])
+        oz = c[2] - (R[2][0] * cb[0] + R[2][1] * cb[1] + R[2][2] * cb[2])
+        x = fin.x
+        dx, dy, dz = x[0] - ox, x[1] - oy, x[2] - oz
+        px = R[0][0] * dx + R[1][0] * dy + R[2][0] * dz
+        py = R[0][1] * dx + R[1][1] * dy + R[2][1] * dz
+        pz = R[0][2] * dx + R[1][2] * dy + R[2][2] * dz
+        d, nx, ny, nz, qx, qy, qz = self.surface.query(px, py, pz)
+        pen = fc.pad_radius_mm - d
+        if pen <= 0.0:
+            self.contact_p = None
+            self.contact_f = (0.0, 0.0, 0.0)
+            self._anchor = None
+            fin.contact_normal_n = 0.0
+            fin.contact_point_w = None
+            return 0.0, 0.0, 0.0
+        # world normal and contact point
+        Nx = R[0][0] * nx + R[0][1] * ny + R[0][2] * nz
+        Ny = R[1][0] * nx + R[1][1] * ny + R[1][2] * nz
+        Nz = R[2][0] * nx + R[2][1] * ny + R[2][2] * nz
+        cx = ox + R[0][0] * qx + R[0][1] * qy + R[0][2] * qz
+        cy = oy + R[1][0] * qx + R[1][1] * qy + R[1][2] * qz
+        cz = oz + R[2][0] * qx + R[2][1] * qy + R[2][2] * qz
+        # velocity of the finger relative to the model point
+        w, v = self.w, self.v
+        rx, ry, rz = cx - c[0], cy - c[1], cz - c[2]
+        svx = v[0] + w[1] * rz - w[2] * ry
+        svy = v[1] + w[2] * rx - w[0] * rz
+        svz = v[2] + w[0] * ry - w[1] * rx
+        fv = fin.v
+        rvx, rvy, rvz = fv[0] - svx, fv[1] - svy, fv[2] - svz
+        vn = rvx * Nx + rvy * Ny + rvz * Nz
+        fn = fc.pad_stiffness_n_per_mm * pen - fc.pad_damping_n_s_per_mm * vn
+        if fn < 0.0:
+            fn = 0.0
+        # friction: the pad sticks to an anchor on the model (platform frame) until the tangential
+        # spring force exceeds mu·fn, then slides (regularized Coulomb)
+        if self._anchor is None:
+            self._anchor = (qx, qy, qz)
+        ax_, ay_, az_ = self._anchor
+        awx = ox + R[0][0] * ax_ + R[0][1] * ay_ + R[0][2] * az_
+        awy = oy + R[1][0] * ax_ + R[1][1] * ay_ + R[1][2] * az_
+        awz = oz + R[2][0] * ax_ + R[2][1] * ay_ + R[2][2] * az_
+        sx, sy, sz = cx - awx, cy - awy, cz - awz
+        sn = sx * Nx + sy * Ny + sz * Nz
+        sx, sy, sz = sx - sn * Nx, sy - sn * Ny, sz - sn * Nz
+        vt_x, vt_y, vt_z = rvx - vn * Nx, rvy - vn * Ny, rvz - vn * Nz
+        kt = fc.stick_stiffness_n_per_mm
+        ct = fc.pad_damping_n_s_per_mm
+        tx, ty, tz = -kt * sx - ct * vt_x, -kt * sy - ct * vt_y, -kt * sz - ct * vt_z
+        tmag = math.sqrt(tx * tx + ty * ty + tz * tz)
+        lim = fc.friction_mu * fn
+        if tmag > lim:
+            scale = lim / tmag if tmag > 0.0 else 0.0
+            tx, ty, tz = tx * scale, ty * scale, tz * scale
+            # slip: move the anchor so the spring alone carries the limit force
+            smag = math.sqrt(sx * sx + sy * sy + sz * sz)
+            if smag > 0.0:
+                keep = min(1.0, lim / (kt * smag))
+                nxw, nyw, nzw = cx - keep * sx, cy - keep * sy, cz - keep * sz
+            else:
+                nxw, nyw, nzw = cx, cy, cz
+            ex, ey, ez = nxw - ox, nyw - oy, nzw - oz
+            self._anchor = (R[0][0] * ex + R[1][0] * ey + R[2][0] * ez,
+                            R[0][1] * ex + R[1][1] * ey + R[2][1] * ez,
+                            R[0][2] * ex + R[1][2] * ey + R[2][2] * ez)
+        ffx, ffy, ffz = fn * Nx + tx, fn * Ny + ty, fn * Nz + tz
+        self.contact_p = (qx, qy, qz)
+        self._contact_w = (cx, cy, cz)
+        self.contact_f = (-ffx, -ffy, -ffz)
+        fin.contact_normal_n = fn
+        fin.contact_normal_w = (Nx, Ny, Nz)
+        fin.contact_point_w = (cx, cy, cz)
+        return ffx, ffy, ffz
+
+    def _orthonormalize(self) -> None:
+        u, s, vt = np.linalg.svd(np.asarray(self.R))
+        self.R[:] = (u @ vt).tolist()
+
+    # ------------------------------------------------------------------ truth
+    def origin(self) -> tuple[float, float, float]:
+        """Platform-frame origin in the world, mm."""
+        R, c, (bx, by, bz) = self.R, self.c, self.com_b
+        return (c[0] - (R[0][0] * bx + R[0][1] * by + R[0][2] * bz),
+                c[1] - (R[1][0] * bx + R[1][1] * by + R[1][2] * bz),
+                c[2] - (R[2][0] * bx + R[2][1] * by + R[2][2] * bz))
+
+    def truth(self) -> Truth:
+        o = self.origin()
+        phi, theta, psi = matrix_rpy(self.R)
+        R, w = self.R, self.w
+        rc = [o[k] - self.c[k] for k in range(3)]
+        vo = [self.v[0] + w[1] * rc[2] - w[2] * rc[1], self.v[1] + w[2] * rc[0] - w[0] * rc[2],
+              self.v[2] + w[0] * rc[1] - w[1] * rc[0]]
+        del R
+        ell = np.array(self._current_ell())
+        return Truth(
+            t_s=self.t,
+            pose=np.array([o[0], o[1], o[2], phi, theta, psi]),
+            velocity=np.array(vo + list(w)),
+            contact_point=None if self.contact_p is None else np.array(self.contact_p),
+            contact_force=np.array(self.contact_f),
+            link_mm=ell,
+            leg_lengths=ell + self.L0,
+            link_force_n=np.array([(self.p1[i] - self.patm) * self.A1 * 1e-3
+                                   - (self.p2[i] - self.patm) * self.A2 * 1e-3 for i in range(6)]),
+            p1_kpa=np.array(self.p1) - self.patm,
+            p2_kpa=np.array(self.p2) - self.patm,
+            finger_mm=np.array(self.finger.x),
+        )
+
+    def _current_ell(self) -> list[float]:
+        self._legs()
+        return [g[6] for g in self._geom]
+
+    def energy_j(self) -> float:
+        """Mechanical energy (J) with valves closed: kinetic + gravity + air springs pV/(n−1) (polytropic
+        closed chambers) + the atmosphere's work on the rod annulus + end-stop springs. Not for use
+        while air flows (supply does work then)."""
+        m, I = self.mass, self.I
+        R, w = self.R, self.w
+        b = [sum(R[k][j] * w[k] for k in range(3)) for j in range(3)]
+        ke = 0.5 * m * sum(vk * vk for vk in self.v) * 1e-6
+        ke += 0.5 * sum(I[j] * b[j] * b[j] for j in range(3)) * 1e-6
+        pe = -m * sum(self.grav[k] * self.c[k] for k in range(3)) * 1e-6
+        ell = self._current_ell()
+        air = 0.0
+        n = self.n
+        for i in range(6):
+            e = min(max(ell[i], 0.0), self.stroke)
+            V1 = self.V1_0 + self.A1 * e
+            V2 = self.V2_0 + self.A2 * (self.stroke - e)
+            air += (self.p1[i] * V1 + self.p2[i] * V2) / (n - 1.0) * 1e-6 if n > 1.0 else 0.0
+            # atmosphere pulls the rod in with patm·(A1−A2): potential patm·(A1−A2)·ℓ
+            air += self.patm * (self.A1 - self.A2) * ell[i] * 1e-6
+            if ell[i] < 0.0:
+                air += 0.5 * self.cfg.end_stop_n_per_mm * ell[i] ** 2 * 1e-3
+            elif ell[i] > self.stroke:
+                air += 0.5 * self.cfg.end_stop_n_per_mm * (ell[i] - self.stroke) ** 2 * 1e-3
+        return ke + pe + air
