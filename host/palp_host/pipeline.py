@@ -71,6 +71,10 @@ class PipelineConfig:
     """The host cycle's configuration; every sub-table optional. Load with ``from_dict``."""
 
     sensing: str = "sensorless"
+    # The force estimate holds the platform's weight until tared: until then there is no contact
+    # (K⁻¹ = 0, position control). The pipeline tares itself after this many cycles from start
+    # or reset (the rig must be at rest, untouched); 0 = only an explicit tare().
+    auto_tare_after_cycles: int = 200
     observer: ObserverConfig = field(default_factory=ObserverConfig)
     ft: FTConfig = field(default_factory=FTConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)
@@ -81,6 +85,7 @@ class PipelineConfig:
     def validate(self, where: str) -> None:
         if self.sensing not in SENSING:
             raise ConfigError(f"{where}.sensing: {self.sensing!r} is not one of {', '.join(SENSING)}")
+        require_range(where, "auto_tare_after_cycles", self.auto_tare_after_cycles, 0, 10**7)
 
 
 @dataclass
@@ -109,6 +114,7 @@ class Cycle:
     vel_mm_s: np.ndarray  # (6,) J(h_cmd)·ḣ_cmd
     force_ff_n: np.ndarray  # (6,)
     saturated: bool  # a link reference was clipped to the soft stroke
+    tared: bool  # False: the force estimate still holds the weight; no contact is reported
 
 
 def _vec6(tel, name: str) -> np.ndarray:
@@ -147,6 +153,8 @@ class Pipeline:
         self.gravity_ff_n = np.zeros(6)
         self._h = self.h_d.copy()
         self._started = False
+        self.tared = False
+        self._cycles = 0
         self._last_J = self.kin.jacobian(self._h)
         self._nan3 = np.full(3, math.nan)
 
@@ -162,6 +170,7 @@ class Pipeline:
         self.observer.reset()
         self.detector.reset()
         self._started = h is not None
+        self._cycles = 0
 
     def tare(self) -> np.ndarray:
         """Zero the force estimate at rest (nobody touching): the observer's offset (also the
@@ -169,12 +178,17 @@ class Pipeline:
         gravity feed-forward."""
         self.gravity_ff_n = self.observer.tare()
         self.ft.tare()
+        self.detector.reset()
+        self.tared = True
         return self.gravity_ff_n.copy()
 
     def step(self, tel, dt_s: float) -> Cycle:
         if not (0.0 < dt_s < 1.0):
             raise PipelineError(f"cycle time step must be in (0, 1) s, got {dt_s!r}")
         ell = _vec6(tel, "link_mm")
+        if not self.tared and self._cycles == self.cfg.auto_tare_after_cycles > 0:
+            self.tare()  # with the previous cycle's estimate, before this cycle uses it
+        self._cycles += 1
         h, iters, J = self.kin.fk_with_jacobian(ell, self._h)
         self._h = h
         if not self._started:
@@ -200,7 +214,7 @@ class Pipeline:
 
         # --- contact, tissue, allocation (platform frame for the surface)
         f_p = R.T @ f_world
-        contact = self.detector.update(f_p, R.T @ tau_world)
+        contact = self.detector.update(f_p, R.T @ tau_world) if self.tared else None
         delta = h[:3] - self.h_d[:3]
         depth = 0.0
         if contact is not None:
@@ -248,4 +262,5 @@ class Pipeline:
             vel_mm_s=vel,
             force_ff_n=force_ff,
             saturated=saturated,
+            tared=self.tared,
         )

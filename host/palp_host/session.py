@@ -16,7 +16,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from palp_protocol import frames
-from palp_protocol.schema import PROTOCOL_VERSION, SCHEMA_HASH
+from palp_protocol.generated import palpation as mav
+from palp_protocol.transport import ProtocolError
+
+FAULT_NAMES = {v: k.removeprefix("PALP_FAULT_CODE_").lower() for k, v in vars(mav).items()
+               if k.startswith("PALP_FAULT_CODE_") and isinstance(v, int)}
+RESULT_NAMES = {v: k.removeprefix("PALP_RESULT_") for k, v in vars(mav).items()
+                if k.startswith("PALP_RESULT_") and isinstance(v, int)}
 
 
 class SessionError(RuntimeError):
@@ -174,15 +180,11 @@ class Session:
                 self._control_message(ev)
 
     def _control_message(self, msg) -> None:
-        kind = msg.get_type() if hasattr(msg, "get_type") else type(msg).__name__
-        if kind == "PALP_VERSION":
-            self.version = msg
-        elif kind == "PALP_FAULT":
-            text = getattr(msg, "text", "")
-            if isinstance(text, bytes):
-                text = text.decode("ascii", "replace")
-            self._event("fault", "board", str(getattr(msg, "code", "?")),
-                        f"link {getattr(msg, 'link', '?')}: {text}".strip())
+        if msg.get_msgId() == mav.MAVLINK_MSG_ID_PALP_FAULT:
+            text = msg.text.decode("ascii", "replace") if isinstance(msg.text, bytes) else str(msg.text)
+            link = "board" if msg.link == 255 else f"link {msg.link}"
+            self._event("fault", "board", FAULT_NAMES.get(msg.code, str(msg.code)),
+                        f"{link}: {text.rstrip(chr(0))} (value {msg.value:g})")
 
     def _wait_for(self, predicate, timeout_s: float, what: str, on_telemetry=None) -> None:
         """Pump the link until ``predicate()``; board time in lockstep, wall time otherwise."""
@@ -211,36 +213,35 @@ class Session:
     def handshake(self, timeout_s: float = 1.0) -> None:
         """Version + schema check: refuse a board that speaks another dialect, naming both."""
         self.transport.request_version()
-        self._wait_for(lambda: self.version is not None, timeout_s, "the board's PALP_VERSION reply")
-        v = self.version
-        problems = []
-        if v.schema_hash != SCHEMA_HASH:
-            problems.append(f"schema hash: board 0x{v.schema_hash:08x}, host 0x{SCHEMA_HASH:08x}")
-        if v.protocol_version != PROTOCOL_VERSION:
-            problems.append(f"protocol version: board {v.protocol_version}, host {PROTOCOL_VERSION}")
-        if problems:
-            raise SessionError("board and host disagree on the protocol (" + "; ".join(problems)
-                               + "): flash matching firmware with `palp-host flash`")
+        self._wait_for(lambda: self.transport.board_version is not None, timeout_s,
+                       "the board's PALP_VERSION reply")
+        try:
+            self.transport.check_version()
+        except ProtocolError as exc:
+            raise SessionError(f"{exc}; flash matching firmware with `palp-host flash`") from None
+        self.version = self.transport.board_version
         self._event("info", "host", "handshake", f"board firmware {self.firmware_version()} "
-                    f"schema 0x{v.schema_hash:08x}")
+                    f"schema 0x{self.version.schema_hash:08x}")
 
     def firmware_version(self) -> str:
         v = self.version
         if v is None:
             return "unknown"
-        fw = getattr(v, "firmware_version", None)
-        if isinstance(fw, bytes):
-            fw = fw.decode("ascii", "replace").rstrip("\0")
-        return str(fw)
+        fw = v.firmware_version
+        return f"{fw >> 16}.{(fw >> 8) & 0xFF}.{fw & 0xFF}"
 
-    def _command(self, name: str, *params, timeout_s: float = 0.5, on_telemetry=None) -> None:
-        acks = []
-        self.transport.on_ack = acks.append if hasattr(self.transport, "on_ack") else None
-        result = self.transport.send_command(name, *params)
-        if result is not None and hasattr(result, "wait"):
-            self._wait_for(result.done, timeout_s, f"the board's ack to {name}", on_telemetry)
-            if not result.accepted:
-                raise SessionError(f"board refused {name}: {result.reason}")
+    def _command(self, send, name: str, timeout_s: float = 0.5, on_telemetry=None) -> None:
+        """Send a command (``send()`` returns its request id) and wait for an ACCEPTED ack."""
+        try:
+            request_id = send()
+        except ProtocolError as exc:
+            raise SessionError(str(exc)) from None
+        acks = self.transport.acks
+        self._wait_for(lambda: request_id in acks, timeout_s, f"the board's ack to {name}", on_telemetry)
+        ack = acks.pop(request_id)
+        if ack.result != mav.PALP_RESULT_ACCEPTED:
+            reason = RESULT_NAMES.get(ack.result, str(ack.result))
+            raise SessionError(f"board refused {name}: {reason} (detail {ack.result_param})")
 
     # ----------------------------------------------------------------- the loop
 
@@ -258,9 +259,9 @@ class Session:
         self._last_tel, self._last_cycle = tel, cycle
         if cycle.contact is not None:
             self.stats.contact_cycles += 1
-            if cycle.k_realized is not None and np.isfinite(cycle.k_realized):
+            if np.isfinite(cycle.realized_stiffness) and np.isfinite(cycle.k_target):
                 self.stats.k_target_sum += float(cycle.k_target)
-                self.stats.k_realized_sum += float(cycle.k_realized)
+                self.stats.k_realized_sum += float(cycle.realized_stiffness)
                 self.stats.k_samples += 1
         if self.log is not None or self.live is not None:
             self._log_cycle(tel, sp, cycle, late)
@@ -294,7 +295,7 @@ class Session:
             "missed_telemetry": self.stats.missed_telemetry,
             "contact_mm": None if c is None or c.contact is None else list(map(float, c.contact.point_mm)),
             "k_target": None if c is None or c.contact is None else float(c.k_target),
-            "k_realized": None if c is None or c.k_realized is None else float(c.k_realized),
+            "k_realized": None if c is None or c.contact is None else float(c.realized_stiffness),
         })
 
     def run(self) -> dict:
@@ -313,15 +314,21 @@ class Session:
             # Stream hold set-points at the current pose before arming: the watchdog is fed only
             # by valid set-points, so the board must see them the moment it arms.
             self._wait_for(lambda: self._last_tel is not None, 0.5, "first telemetry")
-            self.pipeline.reset_from(self._last_tel)
-            self._command("ARM", on_telemetry=self._cycle)
+            self.pipeline.reset()  # the reference model starts at rest at the measured pose
+            self._command(self.transport.arm, "ARM", on_telemetry=self._cycle)
             armed = True
             self._event("info", "host", "armed", "board armed")
+            # The pipeline tares itself after a fixed number of cycles at rest (so a replay of the
+            # telemetry tares at the same cycle); with auto-tare off the session tares after settle_s.
             settle_end = self.board_t_s + cfg.settle_s
-            self._wait_for(lambda: self.board_t_s >= settle_end or self.stop_requested,
-                           cfg.settle_s + 1.0, "settling", self._cycle)
-            self.pipeline.tare()
-            self._event("info", "host", "tare", "observer tared at rest")
+            auto = self.pipeline.cfg.auto_tare_after_cycles > 0
+            self._wait_for(lambda: (self.pipeline.tared if auto else self.board_t_s >= settle_end)
+                           or self.stop_requested,
+                           cfg.settle_s + 2.0 + self.pipeline.cfg.auto_tare_after_cycles * self.period_s,
+                           "settling and tare", self._cycle)
+            if not auto:
+                self.pipeline.tare()
+            self._event("info", "host", "tare", f"observer tared at rest (telemetry seq {self.stats.last_seq})")
             if hasattr(self.link, "simboard"):
                 self.link.simboard.start_script()
             run_end = self.board_t_s + cfg.duration_s
@@ -343,7 +350,8 @@ class Session:
         finally:
             if armed:
                 try:
-                    self._command("DISARM", timeout_s=0.2, on_telemetry=self._passive_telemetry)
+                    self._command(self.transport.disarm, "DISARM", timeout_s=0.2,
+                                  on_telemetry=self._passive_telemetry)
                     self._event("info", "host", "disarmed", "board disarmed")
                 except SessionError as exc:
                     self._event("error", "host", "disarm", str(exc))

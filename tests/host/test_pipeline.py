@@ -59,10 +59,27 @@ class IdealRig:
         return c
 
 
-def tared(pipe, rig_model):
-    rig_model.run(50, pushing=False)
+def tared(pipe, rig_model, with_wrench=False):
+    rig_model.run(50, pushing=False, with_wrench=with_wrench)
     pipe.tare()
     return rig_model
+
+
+def test_before_tare_there_is_no_contact_even_though_the_weight_reads_as_a_push(rig):
+    pipe = make(rig, {"auto_tare_after_cycles": 0})
+    c = IdealRig(pipe, TOP, [0.0, 0.0, -0.5]).run(20, pushing=False)
+    assert not c.tared and c.contact is None
+    assert c.wrench_world[2] < -0.3  # the untared weight
+    np.testing.assert_allclose(c.h_cmd, 0.0, atol=1e-12)
+
+
+def test_auto_tare_zeroes_the_weight_after_the_configured_cycles(rig):
+    pipe = make(rig, {"auto_tare_after_cycles": 10})
+    m = IdealRig(pipe, TOP, [0.0, 0.0, -0.5])
+    assert not m.run(10, pushing=False).tared
+    c = m.run(1, pushing=False)
+    assert c.tared
+    np.testing.assert_allclose(c.F_e, 0.0, atol=1e-9)
 
 
 TOP = np.array([0.0, 0.0, R_SHELL])
@@ -109,7 +126,7 @@ def test_bad_sensing_is_named():
 def test_pressing_the_pole_finds_the_contact_and_yields_with_the_target_stiffness(rig):
     pipe = make(rig, uniform(0.05))
     m = tared(pipe, IdealRig(pipe, TOP, [0.0, 0.0, -0.5]))
-    c = m.run(1500)
+    c = m.run(3000)
     np.testing.assert_allclose(c.contact.point_mm, TOP, atol=1e-3)
     assert c.h[2] == pytest.approx(-0.5 / 0.05, rel=1e-3)
     assert c.realized_stiffness == pytest.approx(0.05, rel=1e-3)
@@ -169,7 +186,7 @@ def test_ft_mode_finds_the_same_contact_as_sensorless(rig):
     a = make(rig, uniform(0.05))
     b = make(rig, {**uniform(0.05), "sensing": "ft"})
     ca = tared(a, IdealRig(a, p, force)).run(20)
-    cb = tared(b, IdealRig(b, p, force)).run(20, with_wrench=True)
+    cb = tared(b, IdealRig(b, p, force), with_wrench=True).run(20, with_wrench=True)
     np.testing.assert_allclose(cb.contact.point_mm, p, atol=1e-6)
     np.testing.assert_allclose(ca.contact.point_mm, cb.contact.point_mm, atol=1e-3)
 
@@ -197,7 +214,7 @@ def test_lump_raises_the_target_stiffness_over_it(rig):
     table = {"tissue": {"background_n_per_mm": 0.03, "fields": [
         {"kind": "lump", "centre_mm": [0.0, 0.0, 70.0], "diameter_mm": 20.0, "stiffness_n_per_mm": 0.15}]}}
     pipe = make(rig, table)
-    c = tared(pipe, IdealRig(pipe, TOP, [0.0, 0.0, -0.5])).run(5)
+    c = tared(pipe, IdealRig(pipe, TOP, [0.0, 0.0, -0.5])).run(50)
     assert c.k_target == pytest.approx(0.15)
 
 

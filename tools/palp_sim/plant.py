@@ -162,6 +162,8 @@ class Plant:
                 self.u[i] = self.p1[i]
                 self._counts[i] = int(round(min(max(p1g, 0.0), 500.0) / 500.0 * 4095))
         self.ell = [g[6] for g in self._geom]
+        self._V1p = [self.V1_0 + self.A1 * min(max(e, 0.0), self.stroke) for e in self.ell]
+        self._V2p = [self.V2_0 + self.A2 * (self.stroke - min(max(e, 0.0), self.stroke)) for e in self.ell]
 
     def _legs(self) -> None:
         R, c = self.R, self.c
@@ -329,6 +331,7 @@ class Plant:
         u, sp, pilot = self.u, self.spool, self.pilot
         p1, p2, legF, ell_out = self.p1, self.p2, self.legF, self.ell
         inv_vs = 1.0 / vs
+        V1p, V2p = self._V1p, self._V2p
 
         # finger contact from the current state (force of the finger on the model at the contact)
         fin = self.finger
@@ -351,17 +354,23 @@ class Plant:
             rz = r20 * qx + r21 * qy + r22 * qz
             dx, dy, dz = cx + rx - bx, cy + ry - by, cz + rz - bz
             L = math.sqrt(dx * dx + dy * dy + dz * dz)
-            ux, uy, uz = dx / L, dy / L, dz / L
+            iL = 1.0 / L
+            ux, uy, uz = dx * iL, dy * iL, dz * iL
             ell = L - L0
             ell_out[i] = ell
             ld = ux * (vx + wy * rz - wz * ry) + uy * (vy + wz * rx - wx * rz) + uz * (vz + wx * ry - wy * rx)
 
-            # chambers: polytropic dp/dt = nRT/V·ṁ − n·p/V·dV/dt, linearly implicit in p
+            # chambers: polytropic dp/dt = nRT/V·ṁ − n·p/V·dV/dt, split: the volume term exactly
+            # (p·Vⁿ is constant while no air flows, so closed chambers are conservative springs of
+            # the position alone), then the flow term linearly implicit in p (stiff near r = 1)
             e = ell if ell > 0.0 else 0.0
             e = e if e < stroke else stroke
             V1 = V10 + A1 * e
             V2 = V20 + A2 * (stroke - e)
-            a, q = p1[i], p2[i]
+            a = p1[i] * (V1p[i] / V1) ** n
+            q = p2[i] * (V2p[i] / V2) ** n
+            V1p[i] = V1
+            V2p[i] = V2
             if servo:
                 s = sp[i] + (u[i] - sp[i]) * a_sp
                 sp[i] = s
@@ -376,14 +385,12 @@ class Plant:
                 pilot[i] = pr
                 m1, dm1 = self._regulator(pr, a)
                 m2, dm2 = self._regulator(self.rod_set, q)
-            dv1 = n * A1 * ld / V1
-            dv2 = -n * A2 * ld / V2
-            r1 = gain * m1 / V1 - a * dv1
-            j1 = gain * dm1 / V1 - dv1
-            r2 = gain * m2 / V2 - q * dv2
-            j2 = gain * dm2 / V2 - dv2
-            a = a + h * r1 / (1.0 - h * j1) if j1 < 0.0 else a + h * r1
-            q = q + h * r2 / (1.0 - h * j2) if j2 < 0.0 else q + h * r2
+            g1 = gain / V1
+            g2 = gain / V2
+            j1 = g1 * dm1
+            j2 = g2 * dm2
+            a = a + h * g1 * m1 / (1.0 - h * j1) if j1 < 0.0 else a + h * g1 * m1
+            q = q + h * g2 * m2 / (1.0 - h * j2) if j2 < 0.0 else q + h * g2 * m2
             if a < 1.0:
                 a = 1.0
             if q < 1.0:

@@ -1,0 +1,84 @@
+"""replay: re-running the pipeline on a log reproduces its estimates; changed parameters change them."""
+import pytest
+from palp_host import topics
+from palp_host.config import ConfigError
+from palp_host.logread import read_info, read_topics, validate_log
+from palp_host.replay import ReplayError, parse_sets, replay
+from pipeline_log import write_pipeline_log
+
+
+@pytest.fixture(scope="module")
+def session_log(tmp_path_factory):
+    return write_pipeline_log(tmp_path_factory.mktemp("replay"), n=300, tare_at=50)
+
+
+@pytest.fixture(scope="module")
+def replayed(session_log):
+    out = session_log.with_name("replayed.mcap")
+    return replay(session_log, out), out
+
+
+def test_unchanged_parameters_reproduce_the_logged_estimates_exactly(replayed):
+    result, _ = replayed
+    assert result.cycles == 300 and result.identical
+    assert set(result.compared) == {*topics.CYCLE_TOPICS, topics.SETPOINT}
+
+
+def test_the_observer_is_tared_where_the_session_tared_it(session_log):
+    assert replay(session_log).tare_after_cycle == 51
+
+
+def test_the_replayed_log_holds_the_same_host_records(session_log, replayed):
+    _, out = replayed
+    wanted = list(topics.CYCLE_TOPICS)
+    assert read_topics(out, wanted) == read_topics(session_log, wanted)
+
+
+def test_the_replayed_log_is_valid_and_carries_the_scenario(session_log, replayed):
+    _, out = replayed
+    info = read_info(out)
+    assert validate_log(out) == []
+    assert [a["name"] for a in info.attachments] == ["scenario.toml"]
+    assert info.metadata["replay"]["source"] == str(session_log)
+
+
+def test_a_changed_parameter_changes_the_estimates(session_log):
+    result = replay(session_log, sets=["observer.filter_time_constant_s=0.03"])
+    assert not result.identical and result.differing[topics.OBSERVER] > 0
+
+
+def test_an_unknown_section_is_named(session_log):
+    with pytest.raises(ConfigError, match="unknown section 'obsrver'"):
+        replay(session_log, sets=["obsrver.filter_time_constant_s=0.03"])
+
+
+def test_an_unknown_key_is_named(session_log):
+    with pytest.raises(ConfigError, match="unknown key 'cutoff'"):
+        replay(session_log, sets=["observer.cutoff=3"])
+
+
+def test_a_missing_mesh_is_named(session_log):
+    with pytest.raises(ConfigError, match="model.mesh"):
+        replay(session_log, sets=["model.surface='mesh'", "model.mesh='nowhere.stl'"])
+
+
+def test_a_malformed_set_is_refused():
+    with pytest.raises(ReplayError, match="section.key=value"):
+        parse_sets(["observer"])
+
+
+def test_set_values_are_parsed_as_toml():
+    assert parse_sets(["a.b=0.5", "a.c=true", "a.d=[1, 2]", "a.e=normal"]) == [
+        (["a", "b"], 0.5), (["a", "c"], True), (["a", "d"], [1, 2]), (["a", "e"], "normal")]
+
+
+def test_a_log_without_scenario_asks_for_one(tmp_path):
+    import sample
+
+    path = tmp_path / "s.mcap"
+    from palp_host.mcaplog import LogWriter
+
+    with LogWriter(path) as log:
+        log.write(topics.TELEMETRY, 0, topics.telemetry_record(sample.telemetry(0)))
+    with pytest.raises(ReplayError, match="--scenario"):
+        replay(path)
