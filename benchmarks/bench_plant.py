@@ -14,9 +14,8 @@ import argparse
 import json
 import time
 
-from palp_host.config import load_rig
-
 import palp_sim
+from palp_host.config import load_rig
 from palp_sim.config import FingerConfig, FingerSegment
 
 

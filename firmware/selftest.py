@@ -91,8 +91,6 @@ def run_config(valve, res, step_ticks):
     if valve == "regulator":
         board.set_param("valve_type", 1.0)
     seq = 0
-    for _ in range(2):  # sensors primed before arming
-        _tick(board, plant, port, res, False)
     if board.arm() != 0:
         res.fail("%s: arm refused, status 0x%x" % (valve, board.status()))
         return

@@ -142,6 +142,9 @@
       <entry value="10" name="PALP_CMD_PING">
         <description>No-op that is acknowledged: measures control-plane round trip.</description>
       </entry>
+      <entry value="11" name="PALP_CMD_SETUP_SIGNING">
+        <description>Not sent as a command: the command field of the PALP_COMMAND_ACK that answers PALP_SETUP_SIGNING.</description>
+      </entry>
     </enum>
     <enum name="PALP_RESULT">
       <description>Outcome of a command or parameter operation.</description>

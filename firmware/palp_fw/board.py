@@ -120,6 +120,10 @@ class Board:
         if self.safety.latched:
             return self.safety.latched
         if not self.armed:
+            if not self.ctl.primed:  # arming before the first tick: measure now
+                self.port.read_encoders(self.enc)
+                self.port.read_pressures(self.pres)
+                self.ctl.measure(self.enc, self.pres)
             self.armed = True
             self.state = STATE_ARMED
             self.have_sp = False

@@ -35,18 +35,30 @@ class StubPlant:
         self.p1 = array("f", [0.0] * 6)
         self.p2 = array("f", [0.0] * 6)
         self.u = array("f", [0.0] * 6)
+        # sensor and valve counts as the board sees them: computed in step(), copied by the
+        # read/write calls, which run inside the board's tick and so must not use floats
+        self.enc_counts = array("i", [2500] * 6)
+        self.pres_counts = array("i", [0] * 12)
+        self.valve_counts = array("i", [2048] * 6)
         for i in range(6):
             # start in static balance
             self.p2[i] = self.rod_kpa if self.regulator else 250.0 + _ATM
             pg2 = self.p2[i] - _ATM
             self.p1[i] = (pg2 * self.a2 + 1000.0 * self.load) / self.a1 + _ATM
+            if self.regulator:
+                self.valve_counts[i] = int((self.p1[i] - _ATM) * 4095.0 / 500.0 + 0.5)
         self.supply_ok = True
         self.rods_clamped = False  # a force-calibration fixture: pistons held where they are
         self.t = 0.0
+        self._sense()
 
     def write_valves(self, counts6):
         for i in range(6):
-            c = counts6[i]
+            self.valve_counts[i] = counts6[i]
+
+    def _valves_in(self):
+        for i in range(6):
+            c = self.valve_counts[i]
             if self.regulator:
                 self.u[i] = c * (500.0 / 4095.0) + _ATM
             else:
@@ -57,6 +69,7 @@ class StubPlant:
         return self.g * u * (p_up - p_dn)
 
     def step(self, dt):
+        self._valves_in()
         nsub = 8
         h = dt / nsub
         sup = self.supply if self.supply_ok else _ATM
@@ -105,18 +118,24 @@ class StubPlant:
                 self.p1[i] = p1 if p1 > _ATM else _ATM
                 self.p2[i] = p2 if p2 > _ATM else _ATM
         self.t += dt
+        self._sense()
+
+    def _sense(self):
+        k = 4095.0 / 500.0
+        for i in range(6):
+            self.enc_counts[i] = int(self.x[i] * 100.0 + 0.5)
+            a = int((self.p1[i] - _ATM) * k + 0.5)
+            b = int((self.p2[i] - _ATM) * k + 0.5)
+            self.pres_counts[i] = 0 if a < 0 else (4095 if a > 4095 else a)
+            self.pres_counts[i + 6] = 0 if b < 0 else (4095 if b > 4095 else b)
 
     def read_encoders(self, out6):
         for i in range(6):
-            out6[i] = int(self.x[i] * 100.0 + 0.5)
+            out6[i] = self.enc_counts[i]
 
     def read_pressures(self, out12):
-        k = 4095.0 / 500.0
-        for i in range(6):
-            a = int((self.p1[i] - _ATM) * k + 0.5)
-            b = int((self.p2[i] - _ATM) * k + 0.5)
-            out12[i] = 0 if a < 0 else (4095 if a > 4095 else a)
-            out12[i + 6] = 0 if b < 0 else (4095 if b > 4095 else b)
+        for i in range(12):
+            out12[i] = self.pres_counts[i]
 
     def read_ft(self, out6):
         return False

@@ -129,7 +129,10 @@ def every_polygon_intersect(triangles: np.ndarray, foot: np.ndarray, direction: 
     lam = np.einsum("ij,ij->i", e2, qv) * inv
     normals = np.cross(e1, e2) if face_normals is None else face_normals
     facing = normals @ d < 0.0
-    hit = ok & (u >= 0.0) & (v >= 0.0) & (u + v <= 1.0) & facing
+    # a little slack on the barycentric bounds so a line through a shared edge or vertex cannot
+    # slip between its triangles through rounding (it then hits both; the smallest λ wins)
+    slack = 1e-9
+    hit = ok & (u >= -slack) & (v >= -slack) & (u + v <= 1.0 + slack) & facing
     if not hit.any():
         return None
     idx = np.flatnonzero(hit)
@@ -185,6 +188,11 @@ class MeshSurface:
                 self.engine = "embree"
         elif engine != "every-polygon":
             raise ValueError(f"unknown mesh engine {engine!r}; use 'embree' or 'every-polygon'")
+        self._centre_xyz = tuple(float(c) for c in self.centre)
+        # flat python lists: indexing one face from a list is ~10x cheaper than from an ndarray,
+        # and a flat list of floats adds nothing for the cyclic GC to traverse (a list of lists would)
+        self._normals_list = self.face_normals.ravel().tolist()
+        self._offsets_list = self.plane_offsets.tolist()
         self._o = np.zeros((1, 3), dtype=np.float32)
         self._d = np.zeros((1, 3), dtype=np.float32)
 
@@ -192,26 +200,33 @@ class MeshSurface:
         """Entry point of the line foot + λ·direction (unit): (point, normal, face) or None."""
         if self._scene is None:
             return every_polygon_intersect(self.triangles, foot, direction, self.face_normals)
+        # plain floats: per-call numpy overhead would cost more than the Embree query itself
+        fx, fy, fz = float(foot[0]), float(foot[1]), float(foot[2])
+        dx, dy, dz = float(direction[0]), float(direction[1]), float(direction[2])
+        cx, cy, cz = self._centre_xyz
         # start the ray outside the mesh's bounding sphere, so every crossing lies ahead of it
-        back = float(np.linalg.norm(foot - self.centre)) + self.bound_radius + 1.0
-        origin = foot - back * direction
-        self._d[0] = direction
-        oc = origin - self.centre
+        back = math.sqrt((fx - cx) ** 2 + (fy - cy) ** 2 + (fz - cz) ** 2) + self.bound_radius + 1.0
+        ox, oy, oz = fx - back * dx, fy - back * dy, fz - back * dz
+        o, d = self._o, self._d
+        d[0, 0], d[0, 1], d[0, 2] = dx, dy, dz
+        t_start = 0.0
+        normals, offsets = self._normals_list, self._offsets_list
         for _ in range(self.MAX_HOPS):
-            self._o[0] = oc
-            face = int(self._scene.run(self._o, self._d)[0])
+            o[0, 0], o[0, 1], o[0, 2] = ox + t_start * dx - cx, oy + t_start * dy - cy, oz + t_start * dz - cz
+            face = int(self._scene.run(o, d)[0])
             if face < 0:
                 return None
-            n = self.face_normals[face]
-            nd = float(n @ direction)
+            k = 3 * face
+            nx, ny, nz = normals[k], normals[k + 1], normals[k + 2]
+            nd = nx * dx + ny * dy + nz * dz
             if nd == 0.0:
                 return None
             # exact float64 crossing with the hit triangle's plane: n·(o + t d) = offset
-            t = (self.plane_offsets[face] - float(n @ origin)) / nd
+            t = (offsets[face] - (nx * ox + ny * oy + nz * oz)) / nd
             if nd < 0.0:
-                return origin + t * direction, n.copy(), face
+                return np.array([ox + t * dx, oy + t * dy, oz + t * dz]), np.array([nx, ny, nz]), face
             # a back face first (inside of an open shell): step past it and keep looking
-            oc = origin + (t + 1e-6 * (1.0 + self.bound_radius)) * direction - self.centre
+            t_start = t + 1e-6 * (1.0 + self.bound_radius)
         return None
 
 

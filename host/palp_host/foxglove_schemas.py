@@ -103,6 +103,12 @@ LINE_PRIMITIVE = {
         "indices": {"type": "array", "items": {"type": "integer", "minimum": 0}},
     },
 }
+def _unused(title: str) -> dict:
+    """A primitive palp never sends: the (always empty) array is still present in every entity,
+    as Foxglove's own writers emit it."""
+    return {"type": "object", "title": title, "description": "not used by palp; always empty"}
+
+
 SCENE_ENTITY_DELETION = {
     "type": "object",
     "title": "foxglove.SceneEntityDeletion",
@@ -123,9 +129,13 @@ SCENE_ENTITY = {
         "frame_locked": {"type": "boolean"},
         "metadata": {"type": "array", "items": KEY_VALUE_PAIR},
         "arrows": {"type": "array", "items": ARROW_PRIMITIVE},
+        "cubes": {"type": "array", "items": _unused("foxglove.CubePrimitive")},
         "spheres": {"type": "array", "items": SPHERE_PRIMITIVE},
+        "cylinders": {"type": "array", "items": _unused("foxglove.CylinderPrimitive")},
         "lines": {"type": "array", "items": LINE_PRIMITIVE},
         "triangles": {"type": "array", "items": TRIANGLE_LIST_PRIMITIVE},
+        "texts": {"type": "array", "items": _unused("foxglove.TextPrimitive")},
+        "models": {"type": "array", "items": _unused("foxglove.ModelPrimitive")},
     },
 }
 _SCENE_UPDATE = {

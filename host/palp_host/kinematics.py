@@ -20,6 +20,8 @@ from palp_host.config import RigConfig
 
 # Below this link residual (mm) one more Newton step is accurate to ~1e-8 mm: see fk_with_jacobian.
 QUADRATIC_MM = 1e-3
+# Step halvings allowed in all (damped Newton, cold starts only).
+MAX_HALVINGS = 30
 
 
 class KinematicsError(ValueError):
@@ -50,13 +52,20 @@ def rpy_rate_matrix(phi: float, theta: float) -> np.ndarray:
     return np.array([[0.0, -sf, cf * ct], [0.0, cf, sf * ct], [1.0, 0.0, -st]])
 
 
-def generalised_to_cartesian_torque(tau_rpy: np.ndarray, h: np.ndarray) -> np.ndarray:
+def generalised_to_cartesian_torque(tau_rpy, h) -> np.ndarray:
     """Torque vector about world x, y, z (N·mm) from the generalised torques (τ_φ, τ_θ, τ_ψ) of Jᵀ F.
 
-    Virtual work: τ_rpy = Eᵀ τ_xyz, so τ_xyz = E⁻ᵀ τ_rpy.
+    Virtual work: τ_rpy = Eᵀ τ_xyz, so τ_xyz = E⁻ᵀ τ_rpy, solved in closed form (a 3×3 solve
+    through numpy costs ~8 µs; this costs ~1). Singular at θ = ±π/2, like E.
     """
-    E = rpy_rate_matrix(float(h[3]), float(h[4]))
-    return np.linalg.solve(E.T, tau_rpy)
+    phi, theta = float(h[3]), float(h[4])
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    t_phi, t_theta, t_psi = float(tau_rpy[0]), float(tau_rpy[1]), float(tau_rpy[2])
+    # Eᵀ rows: (0, 0, 1), (−sφ, cφ, 0), (cφ cθ, sφ cθ, −sθ)
+    tz = t_phi
+    b = (t_psi + st * tz) / ct  # = cφ τx + sφ τy
+    return np.array([cf * b - sf * t_theta, sf * b + cf * t_theta, tz])
 
 
 def cartesian_to_generalised_torque(tau_xyz: np.ndarray, h: np.ndarray) -> np.ndarray:
@@ -155,7 +164,7 @@ class Kinematics:
         h_guess=None,
         *,
         tol_mm: float = 1e-7,
-        max_iter: int = 12,
+        max_iter: int = 30,
     ) -> tuple[np.ndarray, int]:
         """Hand vector h from link vector ℓ (mm) by Newton's method, warm-started at ``h_guess``.
 
@@ -172,7 +181,7 @@ class Kinematics:
         h_guess=None,
         *,
         tol_mm: float = 1e-7,
-        max_iter: int = 12,
+        max_iter: int = 30,
     ) -> tuple[np.ndarray, int, np.ndarray]:
         """As :meth:`fk`, also returning J (evaluated at the last Newton iterate, ≤ 1e-3 mm away).
 
@@ -201,13 +210,26 @@ class Kinematics:
         target = ell + self.retracted_mm
         J = np.empty((6, 6))
         worst = math.inf
-        for it in range(max_iter + 1):
+        prev_worst = math.inf
+        h_prev = h
+        dh = np.zeros(6)
+        updates = 0
+        for _ in range(max_iter + MAX_HALVINGS + 1):
             lengths, _ = self._eval(h, J)
             r = target - lengths
-            worst = max(r.max(), -r.min())
+            # the 2-norm bounds the max-norm and costs one numpy call instead of two
+            worst = math.sqrt(float(r @ r))
+            if not worst < prev_worst and prev_worst < math.inf and worst >= tol_mm:
+                # damped Newton for cold starts far from the pose: the full step made things
+                # worse, so go back and take half of it (never happens from a 1 kHz warm start)
+                dh *= 0.5
+                if float(np.abs(dh).max()) < 1e-12:
+                    break
+                h = h_prev + dh
+                continue
             if worst < tol_mm:
-                return self._checked(h), it, J
-            if it == max_iter:
+                return self._checked(h), updates, J
+            if updates == max_iter:
                 break
             try:
                 dh = np.linalg.solve(J, r)
@@ -215,14 +237,17 @@ class Kinematics:
                 raise KinematicsError(
                     f"forward kinematics: singular Jacobian at h = {np.round(h, 4).tolist()}"
                 ) from None
-            h += dh
+            h_prev, prev_worst = h, worst
+            h = h + dh
+            updates += 1
             if not math.isfinite(h.sum()):
                 break
             if worst < QUADRATIC_MM:
-                return self._checked(h), it + 1, J
+                return self._checked(h), updates, J
         raise KinematicsError(
             f"forward kinematics did not converge in {max_iter} iterations "
-            f"(link residual {worst:.3g} mm) for ℓ = {np.round(ell, 4).tolist()} mm"
+            f"(link residual {worst:.3g} mm) for ℓ = {np.round(ell, 4).tolist()} mm: no pose fits "
+            "these link lengths near the guess (inconsistent readings, or a guess far from the pose)"
         )
 
     def _checked(self, h: np.ndarray) -> np.ndarray:

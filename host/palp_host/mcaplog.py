@@ -98,6 +98,16 @@ def encode_record(record: Any) -> bytes:
         return _ENCODER.encode(_sanitize(record)).encode("utf-8")
 
 
+def scene_record(surface: Any, t_ns: int = 0, offset_mm=(0.0, 0.0, 0.0)) -> dict:
+    """The ``/scene`` mesh record of a mesh file path, a mesh or a contact surface (platform frame)."""
+    if isinstance(surface, (str, Path)):
+        from palp_host.meshio import load_mesh
+
+        surface = load_mesh(surface, offset_mm=offset_mm)
+    vertices, faces = topics.surface_triangles(surface)
+    return topics.scene_mesh_record(t_ns, vertices, faces)
+
+
 class LogWriter:
     """A session's MCAP log. ``write``/``write_can``/``event`` are safe on the loop thread.
 
@@ -193,10 +203,12 @@ class LogWriter:
         """Enqueue a fault or session event on ``/events``."""
         self.write(topics.EVENTS, t_ns, topics.event_record(level, source, code, text))
 
-    def write_scene(self, surface: Any, t_ns: int = 0) -> None:
-        """Enqueue the tissue mesh (once, at session start) as a ``/scene`` TriangleList."""
-        vertices, faces = topics.surface_triangles(surface)
-        self.write(topics.SCENE, t_ns, topics.scene_mesh_record(t_ns, vertices, faces))
+    def write_scene(self, surface: Any, t_ns: int = 0, offset_mm=(0.0, 0.0, 0.0)) -> None:
+        """Enqueue the tissue mesh (once, at session start) as a ``/scene`` TriangleList.
+
+        ``surface``: a mesh file path (placed by ``offset_mm``), a mesh, or a contact surface.
+        """
+        self.write(topics.SCENE, t_ns, scene_record(surface, t_ns, offset_mm))
 
     def add_metadata(self, name: str, table: Mapping[str, Any]) -> None:
         """Enqueue a metadata record (e.g. the board's parameters once read)."""
@@ -312,17 +324,19 @@ class LogWriter:
             if op == "metadata":
                 self._mcap.add_metadata(name, table)
             return
-        t_ns = int(item[1])
+        topic = self._topic_of[cid]
         try:
+            t_ns = int(item[1])
+            if t_ns < 0:
+                raise ValueError("negative log time")
             if len(item) == 4:
                 data = encode_record(topics.can_frame_record(item[2], item[3]))
             else:
                 data = encode_record(item[2])
         except Exception:  # a bad record must not kill the log; it is counted instead
             self._encode_errors += 1
-            self._drops[self._topic_of[cid]] += 1
+            self._drops[topic] += 1
             return
-        topic = self._topic_of[cid]
         self._add(cid, topic, t_ns, data)
         if self._scene is not None and len(item) == 3:
             for d_topic, d_t, d_rec in self._scene.feed(topic, t_ns, item[2]):

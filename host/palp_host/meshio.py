@@ -95,13 +95,21 @@ def read_dxf_faces(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(verts_parts), np.concatenate(faces_parts)
 
 
-def load_mesh(
+def load_mesh(path: str | Path, *, offset_mm=(0.0, 0.0, 0.0), max_faces: int = DEFAULT_MAX_FACES) -> trimesh.Trimesh:
+    """Load a tissue mesh (mm) into the platform frame, shifted by ``offset_mm``; see module doc.
+
+    The :class:`MeshInfo` (closedness, notes to show the user) is in ``mesh.metadata["palp"]``.
+    """
+    return load_mesh_with_info(path, offset_mm=offset_mm, max_faces=max_faces)[0]
+
+
+def load_mesh_with_info(
     path: str | Path,
     *,
     offset_mm=(0.0, 0.0, 0.0),
     max_faces: int = DEFAULT_MAX_FACES,
 ) -> tuple[trimesh.Trimesh, MeshInfo]:
-    """Load a tissue mesh (mm) into the platform frame, shifted by ``offset_mm``; see module doc."""
+    """As :func:`load_mesh`, returning (mesh, MeshInfo)."""
     p = Path(path)
     ext = p.suffix.lower()
     if ext not in TRIMESH_FORMATS | DXF_FORMATS:
@@ -168,6 +176,7 @@ def mesh_from_arrays(vertices, faces, *, where: str = "mesh", max_faces: int = D
             mesh.invert()
     info = MeshInfo(path=where, faces=len(mesh.faces), vertices=len(mesh.vertices), watertight=watertight,
                     dropped_degenerate=dropped, notes=notes)
+    mesh.metadata["palp"] = info
     return mesh, info
 
 

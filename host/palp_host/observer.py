@@ -39,8 +39,8 @@ class ObserverConfig:
     filter_time_constant_s: T_q of Q = 1/(T_q s + 1), s.
     """
 
-    mass_kg: float = 0.08  # nominal: ~0.4 kg platform + model over 6 links, plus the piston
-    viscous_n_s_per_mm: float = 0.002
+    mass_kg: float = 0.1  # nominal: the 0.3 kg platform + model reflected onto a link along z (M / (JᵀJ)_zz)
+    viscous_n_s_per_mm: float = 0.0005
     filter_time_constant_s: float = 0.01
 
     def validate(self, where: str) -> None:
@@ -85,6 +85,8 @@ class DisturbanceObserver:
         self.raw_n = np.zeros(6)  # last untared estimate
         self._alpha_dt = math.nan
         self._alpha = 0.0
+        self._ku = 0.0
+        self._ky = 0.0
 
     def reset(self) -> None:
         """Forget the filter state and the previous ℓ (keeps the tare offset)."""
@@ -96,21 +98,25 @@ class DisturbanceObserver:
         """One observer step; returns the tared F_e (6,) N (positive compresses the link)."""
         ell = np.asarray(ell_mm, dtype=float)
         F_g = link_force_n(p1_kpa, p2_kpa, self.a1_mm2, self.a2_mm2)
-        Tq = self.cfg.filter_time_constant_s
-        m_over_T = self.m_n_s2_per_mm / Tq
         if self._ell_prev is None:
             # first sample: start the filter at the static estimate instead of ramping from 0
-            v = np.zeros(6)
-            self._z = F_g.copy()
+            self._z = F_g
+            self.raw_n = F_g
         else:
-            v = (ell - self._ell_prev) / dt_s
             if dt_s != self._alpha_dt:
+                if not dt_s > 0.0:
+                    raise ValueError(f"observer: time step must be > 0 s, got {dt_s!r}")
+                Tq = self.cfg.filter_time_constant_s
                 self._alpha = math.exp(-dt_s / Tq)
                 self._alpha_dt = dt_s
-            u = F_g - (self.b - m_over_T) * v
-            self._z = self._alpha * self._z + (1.0 - self._alpha) * u
-        self._ell_prev = ell.copy()
-        self.raw_n = self._z - m_over_T * v
+                m_over_T = self.m_n_s2_per_mm / Tq
+                # v = Δℓ/dt enters u with −(b − m/T_q) and the output with −m/T_q
+                self._ku = (1.0 - self._alpha) * (self.b - m_over_T) / dt_s
+                self._ky = m_over_T / dt_s
+            dl = ell - self._ell_prev
+            self._z = self._alpha * self._z + (1.0 - self._alpha) * F_g - self._ku * dl
+            self.raw_n = self._z - self._ky * dl
+        self._ell_prev = ell
         return self.raw_n - self.offset_n
 
     def tare(self) -> np.ndarray:

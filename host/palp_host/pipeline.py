@@ -17,6 +17,12 @@ sequence and dt give the same Cycle outputs bit for bit (replay depends on it).
 w_ext's torque part is generalised like Jᵀ F (conjugate to φ, θ, ψ); ``Cycle.wrench_world``
 holds the Cartesian torque about world x, y, z, which is what Eq. 9 and the logs use.
 
+Tare: the sensorless estimate holds the platform's weight until ``tare()``; until then the
+cycle reports no contact and holds H_d (position control). ``auto_tare_after_cycles`` (default
+200) tares by itself that many cycles after start; the tare survives ``reset()``. Errors: bad
+telemetry raises PipelineError, an FK failure KinematicsError (the session decides what to do;
+a failed step changes nothing but the FK warm start).
+
 Force feed-forward: the tare offset (the links' static load at rest: the platform's weight and
 sensor offsets) plus ``force_ff_gain`` × F_e (default 0: the board's servo rejects the
 operator's load itself; raising it makes the servo stiffer against it, at the observer's noise).
@@ -31,7 +37,7 @@ import numpy as np
 from palp_host.compliance import Compliance, ComplianceConfig, realized_stiffness
 from palp_host.config import ConfigError, RigConfig, require_range
 from palp_host.contact import Contact, ContactConfig, ContactDetector
-from palp_host.kinematics import Kinematics, KinematicsError, rotation_rpy, rpy_rate_matrix
+from palp_host.kinematics import Kinematics, KinematicsError, generalised_to_cartesian_torque, rotation_rpy
 from palp_host.observer import DisturbanceObserver, FTConfig, FTWrench, ObserverConfig
 from palp_host.refmodel import ReferenceModel, RefModelConfig
 from palp_host.stiffness import StiffnessAllocator, StiffnessConfig
@@ -155,7 +161,6 @@ class Pipeline:
         self._started = False
         self.tared = False
         self._cycles = 0
-        self._last_J = self.kin.jacobian(self._h)
         self._nan3 = np.full(3, math.nan)
 
     @property
@@ -199,17 +204,22 @@ class Pipeline:
         # --- external wrench
         wrench = getattr(tel, "wrench", None)
         use_ft = self.cfg.sensing == "ft" or (self.cfg.sensing == "auto" and wrench is not None)
+        p1, p2 = _vec6(tel, "p1_kpa"), _vec6(tel, "p2_kpa")
+        if not math.isfinite(float(p1.sum() + p2.sum())):
+            raise PipelineError(f"telemetry pressures are not finite: p1 = {p1.tolist()}, p2 = {p2.tolist()}")
         if use_ft:
             if wrench is None:
                 raise PipelineError("sensing = 'ft' but the telemetry carries no wrench (is the F/T sensor fitted?)")
+            wrench = _vec6(tel, "wrench")
+            if not math.isfinite(float(wrench.sum())):
+                raise PipelineError(f"telemetry wrench is not finite: {wrench.tolist()}")
             F_e, w_ext = self.ft.update(wrench, h, J)
-            self.observer.update(_vec6(tel, "p1_kpa"), _vec6(tel, "p2_kpa"), ell, dt_s)
+            self.observer.update(p1, p2, ell, dt_s)
         else:
-            F_e = self.observer.update(_vec6(tel, "p1_kpa"), _vec6(tel, "p2_kpa"), ell, dt_s)
+            F_e = self.observer.update(p1, p2, ell, dt_s)
             w_ext = -(J.T @ F_e)
         f_world = w_ext[:3]
-        E = rpy_rate_matrix(float(h[3]), float(h[4]))
-        tau_world = np.linalg.solve(E.T, w_ext[3:])
+        tau_world = generalised_to_cartesian_torque(w_ext[3:], h)
         wrench_world = np.concatenate((f_world, tau_world))
 
         # --- contact, tissue, allocation (platform frame for the surface)
@@ -234,9 +244,10 @@ class Pipeline:
         h_cmd, hdot_cmd = self.refmodel.step(h_r, dt_s)
         ell_cmd, J_cmd = self.kin.ik_with_jacobian(h_cmd)
         vel = J_cmd @ hdot_cmd
-        ref = np.clip(ell_cmd, self.ref_lo, self.ref_hi)
-        saturated = bool((ref != ell_cmd).any())
+        saturated = not (self.ref_lo <= ell_cmd.min() and ell_cmd.max() <= self.ref_hi)
+        ref = ell_cmd
         if saturated:
+            ref = np.clip(ell_cmd, self.ref_lo, self.ref_hi)
             vel[ref != ell_cmd] = 0.0
         force_ff = self.gravity_ff_n + self.cfg.control.force_ff_gain * F_e
 

@@ -202,16 +202,19 @@ def _stiffness_arrays(data: Data):
     ts, kt = series(data[topics.STIFFNESS], "k_target_n_mm", None, t0)
     _, kr = series(data[topics.STIFFNESS], "k_realized_n_mm", None, t0)
     tc, pw = series(data[topics.CONTACT], "point_world_mm", 3, t0)
-    x = np.interp(ts, tc, pw[:, 0]) if len(tc) else np.full(len(ts), np.nan)
+    # the path coordinate: x as in seed 2 Fig. 12, unless the finger travelled further along y
+    spans = [np.nanmax(pw[:, i]) - np.nanmin(pw[:, i]) if np.isfinite(pw[:, i]).any() else 0.0 for i in (0, 1)]
+    axis = 1 if spans[1] > spans[0] else 0
+    x = np.interp(ts, tc, pw[:, axis]) if len(tc) else np.full(len(ts), np.nan)
     if len(tc):
         # contact points are NaN out of contact; np.interp cannot see that, so mask by nearest sample
         idx = np.clip(np.searchsorted(tc, ts), 0, len(tc) - 1)
-        x[~np.isfinite(pw[idx, 0])] = np.nan
-    return ts, kt, kr, x
+        x[~np.isfinite(pw[idx, axis])] = np.nan
+    return ts, kt, kr, x, "xy"[axis]
 
 
 def draw_stiffness(data: Data, fig) -> str:
-    ts, kt, kr, x = _stiffness_arrays(data)
+    ts, kt, kr, x, axis = _stiffness_arrays(data)
     a1, a2 = fig.subplots(2, 1)
     a1.plot(ts, kt, "k-", lw=1, label="target $K_d(R)$")
     a1.plot(ts, kr, "r-", lw=0.8, label="realized $|f_t|/|\\Delta|$")
@@ -220,7 +223,7 @@ def draw_stiffness(data: Data, fig) -> str:
     a1.legend(loc="upper right", fontsize=8)
     a2.plot(x, kt, "k.", ms=1.5, label="target")
     a2.plot(x, kr, "r.", ms=1.5, label="realized")
-    a2.set_xlabel("contact x [mm] (world)")
+    a2.set_xlabel(f"contact {axis} [mm] (world)")
     a2.set_ylabel("stiffness [N/mm]")
     ok = np.isfinite(kt) & np.isfinite(kr) & (kt > 0)
     rel = np.abs(kr[ok] - kt[ok]) / kt[ok]
@@ -231,16 +234,16 @@ def draw_stiffness(data: Data, fig) -> str:
 
 
 def draw_lump(data: Data, fig) -> str:
-    ts, kt, kr, x = _stiffness_arrays(data)
+    ts, kt, kr, x, axis = _stiffness_arrays(data)
     a1, a2 = fig.subplots(2, 1)
     a1.plot(x, kr, "r-", lw=0.8, label="realized")
     a1.plot(x, kt, "k--", lw=1, label="target")
-    a1.set_xlabel("x [mm] (world)")
+    a1.set_xlabel(f"{axis} [mm] (world)")
     a1.set_ylabel("stiffness [N/mm]")
     a1.legend(loc="upper right", fontsize=8)
     a2.plot(ts, x, "b-", lw=1)
     a2.set_xlabel("time [s]")
-    a2.set_ylabel("finger tip x [mm]")
+    a2.set_ylabel(f"finger tip {axis} [mm]")
     a2.set_title("(ii) trajectory of the finger tip", fontsize=9)
     ok = np.isfinite(kr) & np.isfinite(kt)
     if not ok.any():

@@ -179,7 +179,10 @@ def recover(bad: str | Path, good: str | Path) -> RecoverResult:
                         pass
                     last_good = fh.tell()
             except (McapError, EOFError, ValueError, OSError, struct.error, MemoryError) as exc:
-                stopped = f"torn record at byte {last_good} of {total} ({type(exc).__name__})"
+                if last_good >= total:
+                    stopped = "the file ends after its last complete record (no summary: the writer did not finish)"
+                else:
+                    stopped = f"torn record at byte {last_good} of {total} ({type(exc).__name__})"
                 end = _torn_chunk_end(fh, last_good)
                 if end is not None:
                     intended_end = max(intended_end or 0, end)

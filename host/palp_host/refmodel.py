@@ -94,7 +94,7 @@ class ReferenceModel:
     def step(self, u: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Advance by dt_s with input u (n,) held; returns (y (n,), ẏ (n,)) at the end of the step."""
         Ad, Bd = self._matrices(dt_s)
-        self.x = Ad @ self.x + np.outer(Bd, u)
+        self.x = Ad @ self.x + Bd[:, None] * u
         return self.x[0].copy(), self.x[1].copy()
 
     @property

@@ -5,10 +5,11 @@ logs it on ``/board/telemetry`` together with the cycle's ``/host/pose`` (same l
 mirrors the session's state changes from the log:
 
 - telemetry frames without a ``/host/pose`` at their time were *passive* (seen while waiting for
-  the handshake or the arm ack); the last one before the first cycle is what the session reset
-  the pipeline from (``Pipeline.reset_from`` when the pipeline has it);
-- the ``/events`` record with code ``tare`` is where ``Pipeline.tare()`` ran: after every
-  cycle at or before its time, before any later one.
+  the handshake or the arm ack) and are not stepped; the pipeline is ``reset()`` before the
+  first cycle, as the session does;
+- the pipeline tares itself after ``auto_tare_after_cycles`` cycles, so replay tares at the same
+  cycle by construction; with auto-tare off (0), the ``/events`` record with code ``tare`` is
+  where the session called ``Pipeline.tare()``: after every cycle at or before its time.
 
 Because the pipeline is deterministic and JSON round-trips floats exactly, replaying with the
 logged scenario reproduces the logged ``/host/*`` records exactly; ``ReplayResult`` counts the
@@ -209,6 +210,11 @@ def replay(log: str | Path, out: str | Path | None = None, *, sets: Iterable[str
         scenario = apply_overrides(scenario, sets)
         pipeline, surface = build_pipeline(scenario, rig)
         mesh_bytes = scenario.mesh_path.read_bytes() if scenario.mesh_path else None
+        scene_mesh = None
+        if out is not None and scenario.mesh_path is not None:
+            from palp_host.meshio import load_mesh
+
+            scene_mesh = load_mesh(scenario.mesh_path, offset_mm=scenario.model.mesh_offset_mm)
 
     wanted = (topics.TELEMETRY, topics.POSE, topics.EVENTS, *topics.CYCLE_TOPICS, topics.SETPOINT, topics.TRUTH)
     records: dict[str, list[tuple[int, dict]]] = {t: [] for t in wanted}
@@ -236,7 +242,7 @@ def replay(log: str | Path, out: str | Path | None = None, *, sets: Iterable[str
         writer = LogWriter(out, metadata={"palp": palp_meta, "replay": {"source": str(log), "overrides": sets},
                                           **{k: v for k, v in meta.items() if k not in ("palp", "palp.log")}},
                            attachments=attachments, lossless=True)
-        writer.write_scene(surface, telemetry[0][0])
+        writer.write_scene(scene_mesh if scene_mesh is not None else surface, telemetry[0][0])
         for topic in (topics.TRUTH, topics.EVENTS):
             for t_ns, rec in records[topic]:
                 writer.write(topic, t_ns, rec)
@@ -246,7 +252,7 @@ def replay(log: str | Path, out: str | Path | None = None, *, sets: Iterable[str
     compared: dict[str, int] = {t: 0 for t in _REPLAYED}
     differing: dict[str, int] = {t: 0 for t in _REPLAYED}
     worst: dict[str, float] = {t: 0.0 for t in _REPLAYED}
-    last_passive = None
+    manual_tare = getattr(pipeline.cfg, "auto_tare_after_cycles", 0) <= 0
     tared = False
     sp_seq = 0
     try:
@@ -257,16 +263,18 @@ def replay(log: str | Path, out: str | Path | None = None, *, sets: Iterable[str
             if writer is not None:
                 writer.write(topics.TELEMETRY, t_ns, rec)
             if t_ns not in cycle_times:
-                last_passive = tel
                 continue
-            if result.cycles == 0 and last_passive is not None and hasattr(pipeline, "reset_from"):
-                pipeline.reset_from(last_passive)
-            if tare_ns is not None and not tared and t_ns > tare_ns:
+            if result.cycles == 0:
+                pipeline.reset()
+            if manual_tare and tare_ns is not None and not tared and t_ns > tare_ns:
                 pipeline.tare()
                 tared = True
                 result.tare_after_cycle = result.cycles
             cycle = pipeline.step(tel, logged_dt)
             result.cycles += 1
+            if not manual_tare and not tared and getattr(cycle, "tared", False):
+                tared = True
+                result.tare_after_cycle = result.cycles - 1
             sp_seq = (sp_seq + 1) & 0xFFFF
             new = dict(topics.cycle_records(cycle))
             old_sp = logged[topics.SETPOINT].get(t_ns)
@@ -299,7 +307,7 @@ def describe(r: ReplayResult) -> str:
              + (f" with {', '.join(r.overrides)}" if r.overrides else " with the logged scenario")
              + (f" -> {r.output}" if r.output else "")]
     if r.tare_after_cycle is not None:
-        lines.append(f"  observer tared after cycle {r.tare_after_cycle}, as logged")
+        lines.append(f"  observer tared after {r.tare_after_cycle} cycles, as in the session")
     if not r.compared:
         lines.append("  the log holds no host estimates to compare with")
     elif r.identical:

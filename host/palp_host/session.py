@@ -21,6 +21,7 @@ from palp_protocol.transport import ProtocolError
 
 FAULT_NAMES = {v: k.removeprefix("PALP_FAULT_CODE_").lower() for k, v in vars(mav).items()
                if k.startswith("PALP_FAULT_CODE_") and isinstance(v, int)}
+BOARD_TICKS_MASK = (1 << 30) - 1
 RESULT_NAMES = {v: k.removeprefix("PALP_RESULT_") for k, v in vars(mav).items()
                 if k.startswith("PALP_RESULT_") and isinstance(v, int)}
 
@@ -204,9 +205,15 @@ class Session:
         self._last_tel = tel
 
     def _note_time(self, tel) -> None:
+        # Board time counts modulo 2^30 us (MicroPython's ticks period): unwrap by accumulating
+        # forward deltas, so runs longer than 18 minutes keep a monotonic clock.
         if self.board_t0_us is None:
             self.board_t0_us = tel.t_us
-        self.board_t_s = ((tel.t_us - self.board_t0_us) & 0xFFFFFFFF) * 1e-6
+            self._board_elapsed_us = 0
+        else:
+            self._board_elapsed_us += (tel.t_us - self._board_last_us) & BOARD_TICKS_MASK
+        self._board_last_us = tel.t_us
+        self.board_t_s = self._board_elapsed_us * 1e-6
 
     # ----------------------------------------------------------------- phases
 

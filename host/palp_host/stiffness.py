@@ -1,6 +1,6 @@
 """Stiffness allocation: from the target K_d (N/mm) at the contact to the translational K⁻¹ (3×3).
 
-Two modes (``[stiffness] mode``):
+Two modes (``[stiffness] mode``, default ``normal``):
 
 - ``eq16`` (seed 1): diagonal K = diag(K_x, K_y, K_z) in world axes with the fixed ratio
   K_x : K_y : K_z = ρ (Eq. 15), chosen from JᵀJ at home (Eq. 14) so the compliance loop's
@@ -33,7 +33,7 @@ MODES = ("eq16", "normal")
 
 @dataclass(frozen=True)
 class StiffnessConfig:
-    mode: str = "eq16"
+    mode: str = "normal"
     ratio_xyz: list[float] = field(default_factory=list)  # [] = from JᵀJ at home (Eq. 14–15)
     tangential_n_per_mm: float = 0.5
     min_n_per_mm: float = 0.005

@@ -112,7 +112,7 @@ TOPICS: dict[str, Topic] = {
         Topic("/host/setpoint", "palp.Setpoint", _obj("palp.Setpoint", "set-point sent to the board", {
             "seq": _INT,
             "mode": _INT,
-            "ref_mm": _vec(6, "link reference, mm"),
+            "ref_mm": _vec(6, "link reference, mm (N in force mode)"),
             "vel_mm_s": _vec(6, "velocity feed-forward, mm/s"),
             "force_ff_n": _vec(6, "force feed-forward, N"),
             "flags": _INT,
@@ -158,7 +158,11 @@ TOPICS: dict[str, Topic] = {
             "contact_point_mm": _vec(3, "true contact point, platform frame, mm", True),
             "contact_force_n": _vec(3, "force of the finger on the model, N, world", True),
             "leg_length_mm": _vec(6, "joint-to-joint leg lengths, mm"),
-        })),
+            "link_mm": _vec(6, "true link displacement, mm", True),
+            "link_force_n": _vec(6, "pneumatic link force p1 A1 - p2 A2, N", True),
+            "velocity": _vec(6, "platform velocity [vx, vy, vz (mm/s), wx, wy, wz (rad/s)], world", True),
+            "finger_mm": _vec(3, "fingertip pad centre, world, mm", True),
+        }, required=["t_s", "h", "contact_point_mm", "contact_force_n", "leg_length_mm"])),
         Topic("/events", "palp.Event", _obj("palp.Event", "faults and session events", {
             "level": {"type": "string", "enum": ["debug", "info", "warning", "error", "fault"]},
             "source": _STR,
@@ -187,10 +191,20 @@ def _floats(a: Any, n: int | None = None) -> list | None:
     """Array-like to a list of floats (non-finite -> None); None stays None."""
     if a is None:
         return None
-    vals = np.asarray(a, dtype=float).ravel().tolist()
+    vals = a.ravel().tolist() if isinstance(a, np.ndarray) and a.dtype == np.float64 else \
+        np.asarray(a, dtype=float).ravel().tolist()
     if n is not None and len(vals) != n:
         raise ValueError(f"expected {n} values, got {len(vals)}")
+    total = sum(vals)
+    if total - total == 0.0:  # fast path: every value finite (a NaN or inf anywhere makes this NaN)
+        return vals
     return [v if math.isfinite(v) else None for v in vals]
+
+
+def _optional(obj: Any, name: str, n: int) -> list | None:
+    """Attribute ``name`` as n floats, or None when the object lacks it."""
+    value = getattr(obj, name, None)
+    return None if value is None else _floats(value, n)
 
 
 def _get(obj: Any, *names: str, default: Any = None) -> Any:
@@ -203,7 +217,7 @@ def _get(obj: Any, *names: str, default: Any = None) -> Any:
 
 def rotation_matrix(h: Any) -> np.ndarray:
     """R = Rz(phi) Ry(theta) Rx(psi) for h = [x, y, z, phi, theta, psi] (Paul's RPY, seed 1)."""
-    phi, theta, psi = (float(v) for v in np.asarray(h, dtype=float)[3:6])
+    phi, theta, psi = (float(h[3]), float(h[4]), float(h[5]))
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
     cp, sp = math.cos(psi), math.sin(psi)
@@ -350,8 +364,10 @@ def _force_fields(force: Any) -> tuple[list | None, float | None]:
     arr = np.asarray(force, dtype=float).ravel()
     if arr.size == 1:
         return None, _f(arr[0])
-    vec = arr[:3]
-    return _floats(vec, 3), _f(np.linalg.norm(vec))
+    vec = _floats(arr[:3], 3)
+    if None in vec:
+        return vec, None
+    return vec, math.sqrt(vec[0] * vec[0] + vec[1] * vec[1] + vec[2] * vec[2])
 
 
 def contact_record(cycle: Any) -> dict:
@@ -361,14 +377,16 @@ def contact_record(cycle: Any) -> dict:
         return {"in_contact": False, "point_mm": None, "point_world_mm": None, "normal": None,
                 "face": None, "force_n": None, "force_world_n": None, "force_mag_n": None}
     point = np.asarray(c.point_mm, dtype=float)
+    h = np.asarray(cycle.h, dtype=float)
+    R = rotation_matrix(h)
     force, mag = _force_fields(getattr(c, "force_n", None))
-    force_world = None if force is None else _floats(rotation_matrix(cycle.h) @ np.asarray(c.force_n, dtype=float), 3)
+    force_world = None if force is None else _floats(R @ np.asarray(c.force_n, dtype=float)[:3], 3)
     normal = getattr(c, "normal", None)
     face = getattr(c, "face", None)
     return {
         "in_contact": True,
         "point_mm": _floats(point, 3),
-        "point_world_mm": _floats(platform_to_world(cycle.h, point), 3),
+        "point_world_mm": _floats(R @ point + h[:3], 3),
         "normal": _floats(normal, 3) if normal is not None else None,
         "face": int(face) if face is not None and int(face) >= 0 else None,
         "force_n": force,
@@ -414,6 +432,10 @@ def truth_record(truth: Any) -> dict:
         "contact_point_mm": _floats(cp, 3) if cp is not None else None,
         "contact_force_n": _floats(cf, 3) if cf is not None else None,
         "leg_length_mm": _floats(_get(truth, "leg_lengths", "leg_length_mm", "link_lengths"), 6),
+        "link_mm": _optional(truth, "link_mm", 6),
+        "link_force_n": _optional(truth, "link_force_n", 6),
+        "velocity": _optional(truth, "velocity", 6),
+        "finger_mm": _optional(truth, "finger_mm", 3),
     }
 
 
@@ -485,7 +507,7 @@ def scene_mesh_record(t_ns: int, vertices_mm: Any, faces: Any,
             "lifetime": {"sec": 0, "nsec": 0},
             "frame_locked": True,
             "metadata": [{"key": "faces", "value": str(len(f))}],
-            "arrows": [], "spheres": [], "lines": [],
+            "arrows": [], "cubes": [], "spheres": [], "cylinders": [], "lines": [], "texts": [], "models": [],
             "triangles": [{
                 "pose": _IDENTITY_POSE,
                 "points": points,
@@ -556,7 +578,7 @@ def scene_contact_record(t_ns: int, point_world_mm: Any | None, force_n: Any | N
                 "size": {"x": 0.004, "y": 0.004, "z": 0.004},
                 "color": _color(0.9, 0.1, 0.1),
             }],
-            "lines": [], "triangles": [],
+            "cubes": [], "cylinders": [], "lines": [], "triangles": [], "texts": [], "models": [],
         }],
     }
 

@@ -176,14 +176,28 @@ class RawSetpoint:
 
 def _clamp_round(values, scale: float, lo: int, hi: int, n: int = N_LINKS) -> tuple[list[int], bool, bool]:
     """Scale, round and clamp n values. Returns (ints, clamped, non_finite); NaN becomes 0."""
-    a = np.asarray(values, dtype=float).reshape(-1)
-    if a.shape != (n,):
+    # plain Python: for six numbers it is several times faster than numpy
+    vals = values.tolist() if isinstance(values, np.ndarray) else list(values)
+    if len(vals) != n:
         raise ValueError(f"expected {n} values, got shape {np.shape(values)}")
-    finite = np.isfinite(a)
-    scaled = np.where(finite, a * scale, 0.0)
-    r = np.rint(scaled)
-    c = np.clip(r, lo, hi)
-    return [int(x) for x in c], bool(np.any(c != r)), not bool(np.all(finite))
+    out = []
+    clamped = bad = False
+    for x in vals:
+        try:
+            x = float(x)
+        except (TypeError, ValueError):
+            raise ValueError(f"expected {n} numbers, got {values!r}") from None
+        if not math.isfinite(x):
+            bad = True
+            out.append(0)
+            continue
+        r = round(x * scale)
+        if r < lo:
+            r, clamped = lo, True
+        elif r > hi:
+            r, clamped = hi, True
+        out.append(r)
+    return out, clamped, bad
 
 
 def setpoint_to_raw(sp: Setpoint, stroke_mm: float = STROKE_MM) -> RawSetpoint:

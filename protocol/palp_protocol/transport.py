@@ -4,7 +4,7 @@ API:
     Transport(bus, node=1, fd=True, secret_key=None, link_id=0, reassembly_timeout_s=0.1,
               stroke_mm=50.0, clock=time.monotonic)
         .send_setpoint(sp) -> RawSetpoint        the wire integers sent (flags show clamping)
-        .poll(timeout=0.0) -> list[event]        Telemetry, and control-plane messages
+        .poll(timeout=0.0, max_frames=1000) -> list[event]   Telemetry, and control-plane messages
                                                  (generated MAVLink_*_message objects); Rejected
                                                  frames are counted and kept in .rejections
         .send_command(cmd, *params) -> request_id
@@ -156,12 +156,17 @@ class Transport:
             self.counters[counter] += 1
         self.rejections.append(r)
 
-    def poll(self, timeout: float = 0.0) -> list:
-        """Everything that arrived: waits at most ``timeout`` s for the first frame."""
+    def poll(self, timeout: float = 0.0, max_frames: int = 1000) -> list:
+        """What arrived: waits at most ``timeout`` s for the first frame, then drains what is
+        queued, up to ``max_frames`` (so a flooded bus cannot hold the loop; the rest waits)."""
         events: list = []
         msg = self.bus.recv(timeout=timeout)
+        n = 0
         while msg is not None:
             self._handle(msg, events)
+            n += 1
+            if n >= max_frames:
+                break
             msg = self.bus.recv(timeout=0.0)
         n = self.reassembler.expire(self._clock())
         self.counters["reassembly_timeout"] += n

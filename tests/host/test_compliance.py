@@ -3,7 +3,6 @@ import math
 
 import numpy as np
 import pytest
-
 from palp_host.compliance import Compliance, ComplianceConfig, realized_stiffness
 
 

@@ -6,7 +6,6 @@ import pytest
 import trimesh
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-
 from palp_host.contact import (
     ContactConfig,
     ContactDetector,
@@ -211,3 +210,15 @@ def test_contact_config_rejects_off_above_on():
 
     with pytest.raises(ConfigError, match="contact.off_threshold_n"):
         from_dict(ContactConfig, {"on_threshold_n": 0.2, "off_threshold_n": 0.5}, "contact")
+
+
+def test_missing_embree_warns_loudly_and_still_answers(monkeypatch, sphere_mesh):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "embreex", None)
+    monkeypatch.setitem(sys.modules, "embreex.rtcore_scene", None)
+    monkeypatch.setitem(sys.modules, "embreex.mesh_construction", None)
+    with pytest.warns(RuntimeWarning, match="embreex is not installed"):
+        s = MeshSurface(sphere_mesh)
+    assert s.engine == "every-polygon"
+    assert s.intersect(np.zeros(3), np.array([0.0, 0.0, -1.0]))[0][2] == pytest.approx(R_SHELL, rel=1e-3)

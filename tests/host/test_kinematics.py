@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
 from palp_host.kinematics import (
     KinematicsError,
     cartesian_to_generalised_torque,
@@ -158,3 +157,14 @@ def test_generalised_torque_is_virtual_work_conjugate(kin):
     omega = rpy_rate_matrix(h[3], h[4]) @ rates[3:]
     power_links = F @ (kin.jacobian(h) @ rates)
     assert power_links == pytest.approx(w[:3] @ rates[:3] + tau_xyz @ omega, rel=1e-12)
+
+
+def test_fk_cold_start_from_home_reaches_a_far_pose(kin):
+    h = np.array([8.0, -6.0, 5.0, 0.3, 0.1, -0.1])
+    got, _ = kin.fk(kin.ik(h), None)
+    np.testing.assert_allclose(got, h, atol=1e-6)
+
+
+def test_fk_of_inconsistent_links_says_no_pose_fits(kin):
+    with pytest.raises(KinematicsError, match="no pose fits"):
+        kin.fk(np.array([0.0, 50.0, 0.0, 50.0, 0.0, 50.0]))

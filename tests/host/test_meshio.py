@@ -5,9 +5,8 @@ import pytest
 import trimesh
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-
 from palp_host.contact import MeshSurface, wrench_line
-from palp_host.meshio import MeshError, load_mesh, mesh_from_arrays, write_dxf_3dface
+from palp_host.meshio import MeshError, load_mesh, load_mesh_with_info, mesh_from_arrays, write_dxf_3dface
 
 
 @pytest.fixture(scope="module")
@@ -31,13 +30,13 @@ def test_trimesh_formats_load_to_the_same_faces(tmp_path, ext):
     box = trimesh.creation.box(extents=[10, 20, 30])
     path = tmp_path / f"box.{ext}"
     box.export(path)
-    mesh, info = load_mesh(path)
+    mesh, info = load_mesh_with_info(path)
     assert info.faces == 12 and info.watertight
     np.testing.assert_allclose(mesh.bounds, box.bounds, atol=1e-6)
 
 
 def test_dxf_3dface_loads_as_the_same_surface(dome_files, dome):
-    mesh, info = load_mesh(dome_files[1])
+    mesh, info = load_mesh_with_info(dome_files[1])
     assert info.faces == len(dome.faces)
     assert abs(mesh.area - dome.area) < 1e-6 * dome.area
 
@@ -46,7 +45,7 @@ def test_dxf_quads_are_split_into_two_triangles(tmp_path):
     doc = ezdxf.new()
     doc.modelspace().add_3dface([(0, 0, 0), (10, 0, 0), (10, 10, 0), (0, 10, 0)])
     doc.saveas(tmp_path / "quad.dxf")
-    mesh, info = load_mesh(tmp_path / "quad.dxf")
+    mesh, info = load_mesh_with_info(tmp_path / "quad.dxf")
     assert info.faces == 2 and mesh.area == pytest.approx(100.0)
 
 
@@ -56,13 +55,13 @@ def test_dxf_polyface_is_read(tmp_path):
     pf.append_face([(0, 0, 0), (10, 0, 0), (10, 10, 0)])
     pf.append_face([(0, 0, 0), (10, 10, 0), (0, 10, 0)])
     doc.saveas(tmp_path / "pf.dxf")
-    mesh, info = load_mesh(tmp_path / "pf.dxf")
+    mesh, info = load_mesh_with_info(tmp_path / "pf.dxf")
     assert info.faces == 2 and mesh.area == pytest.approx(100.0)
 
 
 @pytest.fixture(scope="module")
 def dome_surfaces(dome_files):
-    return MeshSurface(load_mesh(dome_files[0])[0]), MeshSurface(load_mesh(dome_files[1])[0])
+    return MeshSurface(load_mesh(dome_files[0])), MeshSurface(load_mesh(dome_files[1]))
 
 
 @settings(max_examples=40, deadline=None)
@@ -79,8 +78,12 @@ def test_dxf_and_stl_of_the_same_shape_give_the_same_contact_points(dome_surface
     assert ha[1] @ d < 0 and hb[1] @ d < 0
 
 
+def test_load_mesh_keeps_the_info_in_the_metadata(dome_files):
+    assert load_mesh(dome_files[0]).metadata["palp"].faces > 0
+
+
 def test_open_surface_is_flagged_not_rejected_and_faces_point_up(dome_files):
-    mesh, info = load_mesh(dome_files[1])
+    mesh, info = load_mesh_with_info(dome_files[1])
     assert not info.watertight
     assert any("open surface" in n for n in info.notes)
     assert (mesh.face_normals[:, 2] * mesh.area_faces).sum() > 0
@@ -94,7 +97,7 @@ def test_inverted_winding_is_repaired_outward(tmp_path):
 
 
 def test_offset_shifts_the_mesh_into_the_platform_frame(dome_files):
-    mesh, _ = load_mesh(dome_files[0], offset_mm=(0, 0, 10))
+    mesh = load_mesh(dome_files[0], offset_mm=(0, 0, 10))
     assert mesh.bounds[1][2] == pytest.approx(60.0, abs=1e-3)
 
 

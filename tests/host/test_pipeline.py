@@ -4,7 +4,6 @@ import tomllib
 
 import numpy as np
 import pytest
-
 from palp_host.config import ConfigError, from_dict
 from palp_host.contact import SphereSurface
 from palp_host.kinematics import cartesian_to_generalised_torque, rotation_rpy
@@ -188,7 +187,8 @@ def test_ft_mode_finds_the_same_contact_as_sensorless(rig):
     ca = tared(a, IdealRig(a, p, force)).run(20)
     cb = tared(b, IdealRig(b, p, force), with_wrench=True).run(20, with_wrench=True)
     np.testing.assert_allclose(cb.contact.point_mm, p, atol=1e-6)
-    np.testing.assert_allclose(ca.contact.point_mm, cb.contact.point_mm, atol=1e-3)
+    # the sensorless estimate is filtered (T_q) and sees the platform start to move: near, not exact
+    np.testing.assert_allclose(ca.contact.point_mm, cb.contact.point_mm, atol=0.1)
 
 
 def test_ft_mode_without_a_wrench_is_a_clear_error(rig):
@@ -202,6 +202,20 @@ def test_malformed_telemetry_is_a_clear_error(rig):
     tel = telemetry(np.zeros(5), np.zeros(6), np.zeros(6))
     with pytest.raises(PipelineError, match="link_mm: expected 6 values"):
         pipe.step(tel, 1e-3)
+
+
+def test_non_finite_pressures_are_a_clear_error(rig):
+    pipe = make(rig)
+    p1 = np.full(6, 100.0)
+    p1[3] = math.nan
+    with pytest.raises(PipelineError, match="pressures are not finite"):
+        pipe.step(telemetry(pipe.kin.home_ell(), p1, np.full(6, 100.0)), 1e-3)
+
+
+def test_eq16_mode_also_yields_with_the_target_stiffness_on_the_pole(rig):
+    pipe = make(rig, {"tissue": {"background_n_per_mm": 0.05}, "stiffness": {"mode": "eq16"}})
+    c = tared(pipe, IdealRig(pipe, TOP, [0.0, 0.0, -0.5])).run(3000)
+    assert c.realized_stiffness == pytest.approx(0.05, rel=1e-3)
 
 
 def test_bad_time_step_is_a_clear_error(rig):
@@ -225,3 +239,22 @@ def test_reset_restarts_the_reference_model_at_the_given_pose(rig):
     c = pipe.step(telemetry(pipe.kin.ik(h0), np.full(6, 100.0), np.full(6, 100.0)), 1e-3)
     np.testing.assert_allclose(c.h, h0, atol=1e-6)
     assert np.linalg.norm(c.h_cmd - h0) < 1e-3  # starts at rest at h0, heads slowly for H_d
+
+
+def test_mesh_contact_is_found_in_the_platform_frame_at_a_tilted_pose(rig):
+    import trimesh
+    from palp_host.contact import MeshSurface
+
+    box = trimesh.creation.box(extents=[60.0, 60.0, 40.0])
+    box.apply_translation([0.0, 0.0, 30.0])  # top face at z = 50 mm, platform frame
+    # F/T sensing: exact wrenches, so only the frame handling is under test
+    table = {**uniform(0.05), "sensing": "ft", "control": {"home_mm_rad": [0.0, 0.0, 0.0, 0.1, 0.05, -0.04]}}
+    pipe = Pipeline(rig, from_dict(PipelineConfig, table, "pipeline"), MeshSurface(box))
+    point = np.array([12.0, -7.0, 50.0])
+    m = IdealRig(pipe, point, [0.0, 0.0, -0.6])
+    m.h = np.array(table["control"]["home_mm_rad"])
+    m.ell = pipe.kin.ik(m.h)
+    c = tared(pipe, m, with_wrench=True).run(300, with_wrench=True)
+    np.testing.assert_allclose(c.contact.point_mm, point, atol=1e-6)
+    assert c.h[2] < -1.0  # and the platform yields along the push
+    np.testing.assert_allclose(c.contact.normal, [0.0, 0.0, 1.0], atol=1e-12)

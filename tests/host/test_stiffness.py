@@ -3,7 +3,6 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-
 from palp_host.stiffness import StiffnessAllocator, StiffnessConfig, ratio_from_jtj
 
 vec3 = st.tuples(*[st.floats(-1, 1) for _ in range(3)]).map(np.array)
@@ -14,7 +13,7 @@ def test_ratio_from_the_rigs_jtj_is_near_eq15(kin):
 
 
 def test_eq16_with_the_papers_ratio():
-    a = StiffnessAllocator(StiffnessConfig(ratio_xyz=[1.0, 1.0, 2.0]))
+    a = StiffnessAllocator(StiffnessConfig(mode="eq16", ratio_xyz=[1.0, 1.0, 2.0]))
     R = np.array([3.0, 4.0, 12.0])  # r = 13
     d = np.array([-1.0, 0.5, -2.0])
     out = a.allocate(0.1, R, R / 13.0, d, np.zeros(3))
@@ -28,7 +27,7 @@ def test_eq16_satisfies_eq12(R, d, k_d):
     assume(np.linalg.norm(R) > 0.1 and np.linalg.norm(d) > 0.3)
     Rhat = R / np.linalg.norm(R)
     assume(abs(d @ Rhat) / np.linalg.norm(d) > 0.3)  # above the cosine floor
-    a = StiffnessAllocator(StiffnessConfig(ratio_xyz=[1.0, 1.0, 2.0], min_n_per_mm=1e-6))
+    a = StiffnessAllocator(StiffnessConfig(mode="eq16", ratio_xyz=[1.0, 1.0, 2.0], min_n_per_mm=1e-6))
     out = a.allocate(k_d, 80 * R, Rhat, d, np.zeros(3))
     lhs = (k_d * (d @ Rhat)) ** 2
     rhs = np.sum((out.k_xyz * d) ** 2)
@@ -36,7 +35,7 @@ def test_eq16_satisfies_eq12(R, d, k_d):
 
 
 def test_eq16_at_zero_displacement_uses_the_force_direction_and_stays_finite():
-    a = StiffnessAllocator(StiffnessConfig(ratio_xyz=[1.0, 1.0, 2.0]))
+    a = StiffnessAllocator(StiffnessConfig(mode="eq16", ratio_xyz=[1.0, 1.0, 2.0]))
     R = np.array([0.0, 0.0, 85.0])
     out = a.allocate(0.03, R, R / 85.0, np.zeros(3), np.array([0.0, 0.0, -1.0]))
     # straight down onto the pole: K_z = K_d exactly
@@ -45,14 +44,14 @@ def test_eq16_at_zero_displacement_uses_the_force_direction_and_stays_finite():
 
 
 def test_eq16_displacement_perpendicular_to_r_is_floored():
-    a = StiffnessAllocator(StiffnessConfig(ratio_xyz=[1.0, 1.0, 2.0], cos_floor=0.3))
+    a = StiffnessAllocator(StiffnessConfig(mode="eq16", ratio_xyz=[1.0, 1.0, 2.0], cos_floor=0.3))
     R = np.array([0.0, 0.0, 85.0])
     out = a.allocate(0.03, R, R / 85.0, np.array([1.0, 0.0, 0.0]), np.zeros(3))
     assert out.k_xyz[0] == pytest.approx(0.03 * 0.3)
 
 
 def test_stiffness_is_never_below_the_minimum():
-    a = StiffnessAllocator(StiffnessConfig(min_n_per_mm=0.005))
+    a = StiffnessAllocator(StiffnessConfig(mode="eq16", min_n_per_mm=0.005))
     out = a.allocate(0.0, np.array([0, 0, 80.0]), np.array([0, 0, 1.0]), np.zeros(3), np.array([0, 0, -1.0]))
     assert out.k_xyz.min() >= 0.005
 

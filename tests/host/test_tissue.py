@@ -4,7 +4,6 @@ import tomllib
 
 import numpy as np
 import pytest
-
 from palp_host.config import ConfigError, from_dict
 from palp_host.tissue import TissueConfig, TissueModel, eq17_stiffness, lump_weight
 
@@ -120,3 +119,17 @@ def test_unknown_key_is_named():
 def test_stiffness_many_maps_points():
     k = model(SEED2).stiffness_many(np.array([[40.0, 50.0, 35.0], [0.0, 0.0, 35.0]]))
     np.testing.assert_allclose(k, [0.15, 0.03])
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.floats(0.0, 30.0), st.floats(0.0, 30.0))
+def test_lump_weight_is_continuous_across_the_edge(a, b):
+    def w(x):
+        return lump_weight([x, 0.0, 30.0], (0.0, 0.0, -1.0), (0.0, 0.0, 10.0), 10.0, 2.0)
+
+    # the cosine ramp's steepest slope is π / (2 · edge)
+    assert abs(w(a) - w(b)) <= math.pi / (2 * 2.0) * abs(a - b) + 1e-12

@@ -8,7 +8,8 @@ import numpy as np
 from palp_host import topics
 from palp_host.mcaplog import LogWriter
 
-SCENARIO = 'name = "replay test"\n[session]\nrate_hz = 1000.0\n[contact]\non_threshold_n = 0.3\n'
+SCENARIO = 'name = "replay test"\nauto_tare_after_cycles = 50\n[session]\nrate_hz = 1000.0\n'
+MANUAL_TARE = 'name = "manual tare"\nauto_tare_after_cycles = 0\n[session]\nrate_hz = 1000.0\n'
 
 
 def synthetic_telemetry(n: int, seed: int = 1):
@@ -21,18 +22,24 @@ def synthetic_telemetry(n: int, seed: int = 1):
                               p2_kpa=np.full(6, 200.0), wrench=None)
 
 
-def write_pipeline_log(folder: Path, n: int = 300, tare_at: int = 50) -> Path:
+def write_pipeline_log(folder: Path, n: int = 300, tare_at: int = 50, scenario_text: str = SCENARIO) -> Path:
+    """Cycles as the session runs them; the pipeline tares itself (SCENARIO) or, with auto-tare
+    off (MANUAL_TARE), the session tares after cycle ``tare_at``. The scenario and its mesh (if
+    any) travel as attachments."""
     from palp_host.replay import build_pipeline
     from palp_host.scenario import load_scenario
 
     scen = folder / "scenario.toml"
-    scen.write_text(SCENARIO)
+    scen.write_text(scenario_text)
     scenario = load_scenario(scen)
     pipeline, surface = build_pipeline(scenario)
     path = folder / "session.mcap"
-    with LogWriter(path, metadata={"palp": {"scenario": scenario.name}},
-                   attachments=[(scen.name, "application/toml", scen.read_bytes())]) as log:
-        log.write_scene(surface)
+    attachments = [(scen.name, "application/toml", scen.read_bytes())]
+    if scenario.mesh_path is not None:
+        attachments.append((scenario.mesh_path.name, "model/stl", scenario.mesh_path.read_bytes()))
+    with LogWriter(path, metadata={"palp": {"scenario": scenario.name}}, attachments=attachments) as log:
+        log.write_scene(scenario.mesh_path or surface)
+        tared = False
         for i, tel in enumerate(synthetic_telemetry(n)):
             t = i * 1_000_000
             cyc = pipeline.step(tel, 1.0 / scenario.session.rate_hz)
@@ -41,7 +48,10 @@ def write_pipeline_log(folder: Path, n: int = 300, tare_at: int = 50) -> Path:
                 seq=i + 1, mode=1, ref=cyc.ref_mm, vel_mm_s=cyc.vel_mm_s, force_ff_n=cyc.force_ff_n, flags=0)))
             for topic, rec in topics.cycle_records(cyc):
                 log.write(topic, t, rec)
-            if i == tare_at:
-                pipeline.tare()
+            auto = pipeline.cfg.auto_tare_after_cycles > 0
+            if (auto and cyc.tared and not tared) or (not auto and i == tare_at):
+                if not auto:
+                    pipeline.tare()
+                tared = True
                 log.event(t, "info", "host", "tare", "observer tared at rest")
     return path

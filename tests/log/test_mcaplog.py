@@ -89,6 +89,15 @@ def test_unencodable_record_is_counted_and_the_log_goes_on(tmp_path):
     assert s["encode_errors"] == 1 and s["written"][topics.EVENTS] == 1
 
 
+def test_a_bad_log_time_is_counted_and_the_log_goes_on(tmp_path):
+    with LogWriter(tmp_path / "a.mcap") as log:
+        log.write(topics.EVENTS, -5, topics.event_record("info", "a", "b", "c"))
+        log.write(topics.EVENTS, "soon", topics.event_record("info", "a", "b", "c"))
+        log.event(1, "info", "t", "c", "after")
+    s = log.stats()
+    assert s["encode_errors"] == 2 and s["written"][topics.EVENTS] == 1
+
+
 def test_a_full_queue_drops_and_counts(tmp_path):
     log = LogWriter(tmp_path / "a.mcap", queue_size=0)
     log.write(topics.EVENTS, 0, topics.event_record("info", "a", "b", "c"))

@@ -24,8 +24,17 @@ def test_unchanged_parameters_reproduce_the_logged_estimates_exactly(replayed):
     assert set(result.compared) == {*topics.CYCLE_TOPICS, topics.SETPOINT}
 
 
-def test_the_observer_is_tared_where_the_session_tared_it(session_log):
-    assert replay(session_log).tare_after_cycle == 51
+def test_the_pipeline_tares_itself_at_the_logged_cycle(replayed):
+    result, _ = replayed
+    assert result.tare_after_cycle == 50  # auto_tare_after_cycles = 50
+
+
+def test_a_manual_tare_is_replayed_where_the_session_tared(tmp_path):
+    from pipeline_log import MANUAL_TARE
+
+    path = write_pipeline_log(tmp_path, n=120, tare_at=30, scenario_text=MANUAL_TARE)
+    result = replay(path)
+    assert result.identical and result.tare_after_cycle == 31
 
 
 def test_the_replayed_log_holds_the_same_host_records(session_log, replayed):
@@ -82,3 +91,17 @@ def test_a_log_without_scenario_asks_for_one(tmp_path):
         log.write(topics.TELEMETRY, 0, topics.telemetry_record(sample.telemetry(0)))
     with pytest.raises(ReplayError, match="--scenario"):
         replay(path)
+
+
+def test_the_attached_mesh_is_used_and_drawn_in_the_replayed_scene(tmp_path):
+    from pipeline_log import SCENARIO
+
+    text = SCENARIO + '[model]\nsurface = "sphere"\nmesh = "meshes/hemisphere.stl"\n'
+    path = write_pipeline_log(tmp_path, n=20, tare_at=5, scenario_text=text)
+    out = tmp_path / "r.mcap"
+    result = replay(path, out)
+    assert result.identical
+    scene = read_topics(out, [topics.SCENE])[topics.SCENE]
+    logged = read_topics(path, [topics.SCENE])[topics.SCENE]
+    assert scene[0][1]["entities"][0]["triangles"] == logged[0][1]["entities"][0]["triangles"]
+    assert {a["name"] for a in read_info(out).attachments} == {"scenario.toml", "hemisphere.stl"}

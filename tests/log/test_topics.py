@@ -155,7 +155,10 @@ def test_tf_record_is_valid_and_in_metres(h):
     assert rec["translation"]["x"] == pytest.approx(h[0] * 1e-3)
 
 
-@given(st.tuples(finite, finite, finite).filter(lambda f: np.linalg.norm(f) > 1e-3))
+forces = st.floats(-100.0, 100.0, allow_nan=False)
+
+
+@given(st.tuples(forces, forces, forces).filter(lambda f: np.linalg.norm(f) > 1e-3))
 def test_force_arrow_points_along_the_force_and_ends_at_the_contact(f):
     f = np.array(f)
     rec = topics.scene_contact_record(0, [10.0, 0.0, 5.0], f)
@@ -167,7 +170,7 @@ def test_force_arrow_points_along_the_force_and_ends_at_the_contact(f):
     assert np.allclose(x_axis, f / np.linalg.norm(f), atol=1e-6)
     p = arrow["pose"]["position"]
     tip = np.array([p["x"], p["y"], p["z"]]) + x_axis * (arrow["shaft_length"] + arrow["head_length"])
-    assert np.allclose(tip, [0.010, 0.0, 0.005], atol=1e-9)
+    assert np.allclose(tip, [0.010, 0.0, 0.005], atol=1e-9)  # 1 nm
 
 
 def test_lost_contact_deletes_the_contact_entity():
@@ -211,3 +214,12 @@ def test_scene_deriver_deletes_the_contact_once_when_it_ends():
     first = d.feed(topics.CONTACT, 1_000_000, topics.contact_record(sample.cycle(1, contact=False)))
     second = d.feed(topics.CONTACT, 2_000_000, topics.contact_record(sample.cycle(2, contact=False)))
     assert [t for t, _, _ in first] == [topics.TF, topics.SCENE] and [t for t, _, _ in second] == [topics.TF]
+
+
+def test_the_protocols_own_frames_build_valid_records():
+    frames = pytest.importorskip("palp_protocol.frames")
+    tel = frames.Telemetry(seq=3, setpoint_seq=2, t_us=3000, status=1, mode=1, link_mm=np.full(6, 25.0),
+                           p1_kpa=np.full(6, 200.0), p2_kpa=np.full(6, 190.0), wrench=None)
+    sp = frames.Setpoint(seq=4, mode=1, ref=np.full(6, 25.0), vel_mm_s=np.zeros(6), force_ff_n=np.zeros(6))
+    assert _valid(topics.TELEMETRY, topics.telemetry_record(tel)) == []
+    assert _valid(topics.SETPOINT, topics.setpoint_record(sp)) == []

@@ -2,7 +2,6 @@
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
 from palp_fw import codec
 from palp_fw import mavlink as fwmav
 from palp_protocol import ctrlplane as C
@@ -10,7 +9,7 @@ from palp_protocol import ids
 from palp_protocol.frames import Rejected
 from palp_protocol.generated import palpation as mav
 
-FAST = settings(max_examples=10_000, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+FAST = settings(max_examples=1_000, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
 KEY = bytes(range(32))
 CID = ids.ctrl_id(1, to_board=False)
 
@@ -38,8 +37,9 @@ def test_host_segments_match_firmware_segments(fd):
 
 
 def test_fd_frames_have_valid_fd_lengths_and_the_tail_byte_last():
-    frames = C.segment(_fault_packet(), 5, fd=True)
-    assert [len(f) for f in frames] == [64, 8] or all(len(f) in (8, 12, 16, 20, 24, 32, 48, 64) for f in frames)
+    cp = C.ControlPlane(1, secret_key=KEY)
+    frames = C.segment(cp.pack(mav.MAVLink_palp_setup_signing_message(1, list(KEY))), 5, fd=True)
+    assert [len(f) for f in frames] == [64, 3]
     assert frames[0][-1] == C.TAIL_SOT | 5 and frames[-1][-1] == C.TAIL_EOT | C.TAIL_TOGGLE | 5
 
 
@@ -186,11 +186,15 @@ def test_host_rejects_a_key_of_the_wrong_length():
 # ----------------------------------------------------------------------------- bad input
 
 
-_frame = st.binary(min_size=0, max_size=64)
+_VALID = C.segment(_fault_packet(), 0, False) + C.segment(_fault_packet(), 1, True)
+# random bytes, plus real frames so that random orders and mixes of valid transfers occur too
+_frame = st.one_of(st.binary(min_size=0, max_size=64), st.sampled_from(_VALID))
 
 
+# Each example is a batch of 10 frames: 1,000 examples throw 10,000 random frames at a decoder
+# (the batching keeps hypothesis's per-example overhead out of the suite's run time).
 @FAST
-@given(frames=st.lists(st.tuples(_frame, st.floats(0, 1)), min_size=1, max_size=4))
+@given(frames=st.lists(st.tuples(_frame, st.floats(0, 1)), min_size=10, max_size=10))
 def test_host_reassembler_never_raises(frames):
     r = C.Reassembler()
     for data, t in frames:
@@ -199,7 +203,7 @@ def test_host_reassembler_never_raises(frames):
 
 
 @FAST
-@given(frames=st.lists(st.tuples(_frame, st.integers(0, 2**30 - 1)), min_size=1, max_size=4))
+@given(frames=st.lists(st.tuples(_frame, st.integers(0, 2**30 - 1)), min_size=10, max_size=10))
 def test_firmware_reassembler_never_raises(frames):
     r = fwmav.Reassembler(True)
     for data, t in frames:
@@ -207,33 +211,45 @@ def test_firmware_reassembler_never_raises(frames):
         assert isinstance(out, int)
 
 
+def _flip(pkt, i, x):
+    b = bytearray(pkt)
+    b[i % len(b)] ^= x
+    return bytes(b)
+
+
 _packet = st.one_of(st.binary(max_size=300),
-                    st.builds(lambda body: b"\xfd" + body, st.binary(max_size=300)))
+                    st.builds(lambda body: b"\xfd" + body, st.binary(max_size=300)),
+                    st.builds(_flip, st.just(_fault_packet(C.ControlPlane(1, secret_key=KEY))),
+                              st.integers(0, 300), st.integers(0, 255)))
 
 
 @FAST
-@given(pkt=_packet)
-def test_host_packet_decoder_never_raises(pkt):
-    out = C.ControlPlane(1, secret_key=KEY).decode(pkt)
-    assert isinstance(out, Rejected) or hasattr(out, "get_msgId")
+@given(pkts=st.lists(_packet, min_size=10, max_size=10))
+def test_host_packet_decoder_never_raises(pkts):
+    cp = C.ControlPlane(1, secret_key=KEY)
+    for pkt in pkts:
+        out = cp.decode(pkt)
+        assert isinstance(out, Rejected) or hasattr(out, "get_msgId")
 
 
 @FAST
-@given(pkt=_packet)
-def test_firmware_parser_never_raises(pkt):
-    buf = bytearray(pkt)
+@given(pkts=st.lists(_packet, min_size=10, max_size=10))
+def test_firmware_parser_never_raises(pkts):
     ps = fwmav.Parser(KEY)
-    if ps.parse(buf, len(buf)) >= 0:
-        assert ps.check_signature(buf, len(buf)) in (fwmav.SIG_OK, fwmav.SIG_UNSIGNED, fwmav.SIG_BAD, fwmav.SIG_REPLAY)
+    for pkt in pkts:
+        buf = bytearray(pkt)
+        if ps.parse(buf, len(buf)) >= 0:
+            assert ps.check_signature(buf, len(buf)) in (fwmav.SIG_OK, fwmav.SIG_UNSIGNED, fwmav.SIG_BAD, fwmav.SIG_REPLAY)
 
 
 _UNPACKERS = [getattr(codec, n) for n in dir(codec) if n.startswith("unpack_")]
 
 
 @FAST
-@given(data=st.binary(max_size=64), n=st.integers(-2, 80))
-def test_every_firmware_unpacker_never_raises(data, n):
-    buf = bytearray(data)
+@given(frames=st.lists(st.tuples(st.binary(max_size=64), st.integers(-2, 80)), min_size=10, max_size=10))
+def test_every_firmware_unpacker_never_raises(frames):
     out = [None] * 64
-    for unpack in _UNPACKERS:
-        assert isinstance(unpack(buf, n, out), int)
+    for data, n in frames:
+        buf = bytearray(data)
+        for unpack in _UNPACKERS:
+            assert isinstance(unpack(buf, n, out), int)

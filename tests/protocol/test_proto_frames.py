@@ -4,11 +4,10 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
 from palp_protocol import frames as F
 from palp_protocol import ids
 
-FAST = settings(max_examples=10_000, deadline=None, database=None,
+FAST = settings(max_examples=1_000, deadline=None, database=None,
                 suppress_health_check=[HealthCheck.too_slow])
 
 
@@ -213,17 +212,22 @@ def test_a_non_message_is_rejected_not_raised():
 _RT_TYPES = list(ids.RT_CLASS)
 
 
+_raw_frame = st.tuples(st.integers(0, 7), st.one_of(st.sampled_from(_RT_TYPES), st.integers(0, ids.TYPE_MASK)),
+                       st.integers(0, 255), st.binary(max_size=64), st.booleans(), st.booleans(), st.booleans())
+
+
+# Each example is a batch of 10 frames: 1,000 examples throw 10,000 random frames at the decoder.
 @FAST
-@given(cls=st.integers(0, 7), mt=st.one_of(st.sampled_from(_RT_TYPES), st.integers(0, ids.TYPE_MASK)),
-       node=st.integers(0, 255), data=st.binary(max_size=64), ext=st.booleans(),
-       rtr=st.booleans(), err=st.booleans())
-def test_decode_frame_never_raises_on_random_frames(cls, mt, node, data, ext, rtr, err):
-    can_id = (cls << 26) | (mt << 8) | node
-    m = can.Message(arbitration_id=can_id if ext else can_id & 0x7FF, data=data, is_extended_id=ext,
-                    is_fd=len(data) > 8, is_remote_frame=rtr and len(data) <= 8 and not err, is_error_frame=err)
-    d = F.decode_frame(m)
-    assert isinstance(d, (F.Setpoint, F.Telemetry, F.SetpointLink, F.TelemetryLink, F.BoardStatus,
-                          F.WrenchHalf, F.Rejected))
+@given(batch=st.lists(_raw_frame, min_size=10, max_size=10))
+def test_decode_frame_never_raises_on_random_frames(batch):
+    for cls, mt, node, data, ext, rtr, err in batch:
+        can_id = (cls << 26) | (mt << 8) | node
+        m = can.Message(arbitration_id=can_id if ext else can_id & 0x7FF, data=data, is_extended_id=ext,
+                        is_fd=len(data) > 8, is_remote_frame=rtr and len(data) <= 8 and not err,
+                        is_error_frame=err)
+        d = F.decode_frame(m)
+        assert isinstance(d, (F.Setpoint, F.Telemetry, F.SetpointLink, F.TelemetryLink, F.BoardStatus,
+                              F.WrenchHalf, F.Rejected))
 
 
 @settings(max_examples=300, deadline=None, database=None)

@@ -1,8 +1,7 @@
 """The committed generated files are exactly what the generator makes from the XML."""
-from palp_tools import gen_protocol
-
 from palp_protocol import schema
 from palp_protocol.generated import dialect_info
+from palp_tools import gen_protocol
 
 
 def test_committed_generated_files_match_a_fresh_generation():

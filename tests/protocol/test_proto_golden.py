@@ -9,11 +9,10 @@ import struct
 import subprocess
 
 import pytest
-from palp_tools import gen_protocol
-
 from palp_fw import codec
 from palp_fw import mavlink as fwmav
 from palp_protocol.generated import palpation as mav
+from palp_tools import gen_protocol
 
 
 def _args(v):

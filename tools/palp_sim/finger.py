@@ -220,9 +220,12 @@ class VirtualFinger:
             n = self.contact_normal_w
             self.push_dir = (-n[0], -n[1], -n[2])
 
-    def _follow_path(self, path_world, speed):
-        """Tangential target runs along the world polyline at speed; push follows −normal."""
-        seg_len = [math.dist(a, b) for a, b in zip(path_world[:-1], path_world[1:], strict=True)]
+    def _follow_path(self, path, speed):
+        """Tangential target runs along the path at speed (measured on the surface, not on the pad
+        centre's offset path); push follows −normal. ``path`` = (surface points, pad-centre world
+        points)."""
+        surf, path_world = path
+        seg_len = [math.dist(a, b) for a, b in zip(surf[:-1], surf[1:], strict=True)]
         total = sum(seg_len)
         t0 = self._t
         while True:
@@ -236,7 +239,7 @@ class VirtualFinger:
             a, b = path_world[k], path_world[k + 1]
             f = s / seg_len[k] if seg_len[k] > 0 else 1.0
             self.target[:] = [a[i] + f * (b[i] - a[i]) for i in range(3)]
-            inv = speed / seg_len[k] if seg_len[k] > 0 else 0.0
+            inv = speed / seg_len[k] if seg_len[k] > 0 else 0.0  # pad-centre velocity
             self.target_v[:] = [inv * (b[i] - a[i]) for i in range(3)]
             self._follow_normal()
             yield
@@ -253,7 +256,8 @@ class VirtualFinger:
         yield from self._move_to(goal, speed)
 
     def _surface_path(self, points):
-        """Resample a platform-frame path at 1 mm on the surface; world points (pad centre)."""
+        """Resample a platform-frame path at 1 mm on the surface: (surface points, platform frame;
+        pad-centre targets, world frame)."""
         pts = [self.surface_point(p)[0] for p in points]
         out = []
         for a, b in zip(pts[:-1], pts[1:], strict=True):
@@ -270,7 +274,7 @@ class VirtualFinger:
         for sp, nn in out:
             c = (sp[0] + r * nn[0], sp[1] + r * nn[1], sp[2] + r * nn[2])
             world.append(self._to_world(c))
-        return world
+        return [sp for sp, _ in out], world
 
     def _press(self, seg: FingerSegment, point, d_world):
         p, _n = self.surface_point(point)

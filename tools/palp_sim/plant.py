@@ -19,6 +19,7 @@ Internally: mm, s, kg, N, N·mm, absolute kPa.
 from __future__ import annotations
 
 import math
+import operator
 import time
 from dataclasses import dataclass
 
@@ -35,7 +36,7 @@ _NOISE_BLOCK = 4096
 
 @dataclass(frozen=True)
 class Truth:
-    """Ground truth at one instant (arrays are copies)."""
+    """Ground truth at one instant (mm, rad, N, kPa gauge, s)."""
 
     t_s: float
     pose: np.ndarray
@@ -132,6 +133,7 @@ class Plant:
         self.contact_f = (0.0, 0.0, 0.0)
         self._geom = [[0.0] * 7 for _ in range(6)]  # per leg: ux, uy, uz, rx, ry, rz, ell
         self._steps = 0
+        self._truth_cache = None
         self._wall0 = None
         self._anchor = None  # friction stick point, platform frame
         self._contact_w = (0.0, 0.0, 0.0)
@@ -272,7 +274,12 @@ class Plant:
         top = (1 << self.rig.sensors.valve_bits) - 1
         for i in range(6):
             c = counts6[i]
-            if not isinstance(c, int) or c < 0 or c > top:
+            if type(c) is not int:
+                try:
+                    c = operator.index(c)  # numpy and array integers too, never floats
+                except TypeError:
+                    raise ValueError(f"write_valves: link {i} count {c!r} is not an integer in 0..{top}") from None
+            if c < 0 or c > top:
                 raise ValueError(f"write_valves: link {i} count {c!r} is not an integer in 0..{top}")
             self._counts[i] = c
             if self.servo:
@@ -389,8 +396,17 @@ class Plant:
             g2 = gain / V2
             j1 = g1 * dm1
             j2 = g2 * dm2
-            a = a + h * g1 * m1 / (1.0 - h * j1) if j1 < 0.0 else a + h * g1 * m1
-            q = q + h * g2 * m2 / (1.0 - h * j2) if j2 < 0.0 else q + h * g2 * m2
+            a_new = a + h * g1 * m1 / (1.0 - h * j1) if j1 < 0.0 else a + h * g1 * m1
+            q_new = q + h * g2 * m2 / (1.0 - h * j2) if j2 < 0.0 else q + h * g2 * m2
+            if not servo:
+                # a regulator's flow stops at its set-point: the step must not cross it (the
+                # linearization cannot see a saturated main stage closing within the step)
+                if (a - pr) * (a_new - pr) < 0.0:
+                    a_new = pr
+                rs = self.rod_set
+                if (q - rs) * (q_new - rs) < 0.0:
+                    q_new = rs
+            a, q = a_new, q_new
             if a < 1.0:
                 a = 1.0
             if q < 1.0:
@@ -591,6 +607,10 @@ class Plant:
                 c[2] - (R[2][0] * bx + R[2][1] * by + R[2][2] * bz))
 
     def truth(self) -> Truth:
+        """Ground truth now. Computed once per step and shared: treat its arrays as read-only."""
+        cached = self._truth_cache
+        if cached is not None and cached[0] == self._steps:
+            return cached[1]
         o = self.origin()
         phi, theta, psi = matrix_rpy(self.R)
         R, w = self.R, self.w
@@ -598,8 +618,10 @@ class Plant:
         vo = [self.v[0] + w[1] * rc[2] - w[2] * rc[1], self.v[1] + w[2] * rc[0] - w[0] * rc[2],
               self.v[2] + w[0] * rc[1] - w[1] * rc[0]]
         del R
-        ell = np.array(self._current_ell())
-        return Truth(
+        ell_list = self._current_ell()
+        p1, p2 = (np.array(x) for x in self._pressures_now(ell_list))
+        ell = np.array(ell_list)
+        truth = Truth(
             t_s=self.t,
             pose=np.array([o[0], o[1], o[2], phi, theta, psi]),
             velocity=np.array(vo + list(w)),
@@ -607,12 +629,23 @@ class Plant:
             contact_force=np.array(self.contact_f),
             link_mm=ell,
             leg_lengths=ell + self.L0,
-            link_force_n=np.array([(self.p1[i] - self.patm) * self.A1 * 1e-3
-                                   - (self.p2[i] - self.patm) * self.A2 * 1e-3 for i in range(6)]),
-            p1_kpa=np.array(self.p1) - self.patm,
-            p2_kpa=np.array(self.p2) - self.patm,
+            link_force_n=(p1 - self.patm) * self.A1 * 1e-3 - (p2 - self.patm) * self.A2 * 1e-3,
+            p1_kpa=p1 - self.patm,
+            p2_kpa=p2 - self.patm,
             finger_mm=np.array(self.finger.x),
         )
+        self._truth_cache = (self._steps, truth)
+        return truth
+
+    def _pressures_now(self, ell) -> tuple[list[float], list[float]]:
+        """Absolute chamber pressures at the current position (the stored ones are at the volumes
+        of the last pressure update, one sub-step of motion earlier)."""
+        n, out1, out2 = self.n, [], []
+        for i in range(6):
+            e = min(max(ell[i], 0.0), self.stroke)
+            out1.append(self.p1[i] * (self._V1p[i] / (self.V1_0 + self.A1 * e)) ** n)
+            out2.append(self.p2[i] * (self._V2p[i] / (self.V2_0 + self.A2 * (self.stroke - e))) ** n)
+        return out1, out2
 
     def _current_ell(self) -> list[float]:
         self._legs()
@@ -631,11 +664,12 @@ class Plant:
         ell = self._current_ell()
         air = 0.0
         n = self.n
+        p1, p2 = self._pressures_now(ell)
         for i in range(6):
             e = min(max(ell[i], 0.0), self.stroke)
             V1 = self.V1_0 + self.A1 * e
             V2 = self.V2_0 + self.A2 * (self.stroke - e)
-            air += (self.p1[i] * V1 + self.p2[i] * V2) / (n - 1.0) * 1e-6 if n > 1.0 else 0.0
+            air += (p1[i] * V1 + p2[i] * V2) / (n - 1.0) * 1e-6 if n > 1.0 else 0.0
             # atmosphere pulls the rod in with patm·(A1−A2): potential patm·(A1−A2)·ℓ
             air += self.patm * (self.A1 - self.A2) * ell[i] * 1e-6
             if ell[i] < 0.0:

@@ -59,6 +59,9 @@ def generate_python(xml_path: Path, out_py: Path, out_info: Path) -> None:
         '"""GENERATED from protocol/palpation.xml by python -m palp_tools.gen_protocol. DO NOT EDIT."""\n'
         f"PROTOCOL_VERSION = {xml.version}\n"
         f"SCHEMA_HASH = 0x{schema_hash_from_xml(xml_path):08X}\n"
+        "# payload bytes without extension fields (the zero-truncation floor is 1 byte)\n"
+        "MSG_MIN_LEN = {" + ", ".join(f"{m.id}: {m.wire_min_length}" for m in sorted(xml.message, key=lambda m: m.id))
+        + "}\n"
     )
 
 
@@ -405,7 +408,7 @@ def build_vectors(xml_path: Path) -> dict:
     xml = _xml(xml_path)
     key = bytes(range(32))
     out = {
-        "about": "palp golden vectors: field values (XML declared order) and the exact bytes. payload_hex is the "
+        "about": "palp golden vectors: field values (XML declared order; args is the same as a list, for readers whose dicts are unordered) and the exact bytes. payload_hex is the "
                  "zero-truncated MAVLink-2 payload (the real-time CAN data before FD padding); packet_hex is the full "
                  "MAVLink 2 packet with seq, sysid, compid below; signed_packet_hex adds the signature with secret_key_hex, "
                  "link_id and timestamp. char fields are ASCII strings.",
@@ -438,6 +441,8 @@ def build_vectors(xml_path: Path) -> dict:
             plen = packet[1]
             out["vectors"].append({
                 "message": m.name, "id": m.id, "kind": kind, "fields": fields,
+                # the same values as a list: MicroPython's dicts do not keep JSON key order
+                "field_names": list(fields), "args": list(fields.values()),
                 "payload_hex": packet[10:10 + plen].hex(),
                 "packet_hex": bytes(packet).hex(),
                 "signed_packet_hex": bytes(signed).hex(),

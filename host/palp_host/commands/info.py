@@ -19,6 +19,8 @@ def format_info(info) -> str:
         for name, table in info.metadata.items():
             lines.append(f"  [{name}]")
             for k, v in table.items():
+                if name == "palp.log" and k.startswith(("written.", "drops.")):
+                    continue  # per-channel counts are in the table above
                 v = v if len(v) <= 80 else v[:77] + "..."
                 lines.append(f"    {k} = {v}")
     if info.attachments:

@@ -455,8 +455,10 @@ PALP_CMD_SAVE_PARAMS = 9
 enums["PALP_CMD"][9] = EnumEntry("PALP_CMD_SAVE_PARAMS", """Persist the current parameters.""")
 PALP_CMD_PING = 10
 enums["PALP_CMD"][10] = EnumEntry("PALP_CMD_PING", """No-op that is acknowledged: measures control-plane round trip.""")
-PALP_CMD_ENUM_END = 11
-enums["PALP_CMD"][11] = EnumEntry("PALP_CMD_ENUM_END", """""")
+PALP_CMD_SETUP_SIGNING = 11
+enums["PALP_CMD"][11] = EnumEntry("PALP_CMD_SETUP_SIGNING", """Not sent as a command: the command field of the PALP_COMMAND_ACK that answers PALP_SETUP_SIGNING.""")
+PALP_CMD_ENUM_END = 12
+enums["PALP_CMD"][12] = EnumEntry("PALP_CMD_ENUM_END", """""")
 
 # PALP_RESULT
 enums["PALP_RESULT"] = Enum()
