@@ -173,10 +173,15 @@ def bench_cycle(quick: bool) -> dict:
         iters.append(c.fk_iterations)
     s = _stats_us(times)
     s_step = _stats_us(step_times)
+    # the machine is shared: also report the quietest of three consecutive blocks (as timeit's min)
+    blocks = [_stats_us(b.tolist()) for b in np.array_split(np.asarray(times), 3)]
+    best = min(blocks, key=lambda b: b["median_us"])
     return {
         "faces": len(mesh.faces),
         "median_us": s["median_us"],
         "p99_us": s["p99_us"],
+        "best_block_median_us": best["median_us"],
+        "best_block_p99_us": best["p99_us"],
         "pipeline_step_median_us": s_step["median_us"],
         "pipeline_step_p99_us": s_step["p99_us"],
         "with_setpoint_encode": frames is not None,
@@ -185,8 +190,30 @@ def bench_cycle(quick: bool) -> dict:
     }
 
 
+TARGETS = {
+    "cycle_median_us": 200.0,
+    "cycle_p99_us": 500.0,
+    "contact_100k_median_us": 50.0,
+    "contact_100k_ratio": 100.0,
+    "fk_iterations_max": 3,
+    "fk_error_mm": 1e-6,
+}
+
+
 def run(quick: bool) -> dict:
-    return {"cycle": bench_cycle(quick), "contact": bench_contact(quick), "fk": bench_fk(quick)}
+    """All figures (µs, iterations, mm) plus the targets and whether each is met."""
+    res = {"cycle": bench_cycle(quick), "contact": bench_contact(quick), "fk": bench_fk(quick)}
+    c100 = res["contact"]["100k"]
+    res["targets"] = TARGETS
+    res["met"] = {
+        "cycle_median_us": res["cycle"]["median_us"] <= TARGETS["cycle_median_us"],
+        "cycle_p99_us": res["cycle"]["p99_us"] <= TARGETS["cycle_p99_us"],
+        "contact_100k_median_us": c100["embree_median_us"] <= TARGETS["contact_100k_median_us"],
+        "contact_100k_ratio": c100["ratio"] >= TARGETS["contact_100k_ratio"],
+        "fk_iterations_max": res["fk"]["iterations_max"] <= TARGETS["fk_iterations_max"],
+        "fk_error_mm": res["fk"]["max_position_error_mm"] <= TARGETS["fk_error_mm"],
+    }
+    return res
 
 
 def main() -> None:
@@ -202,7 +229,8 @@ def main() -> None:
     print(f"host cycle ({c['faces']} faces{', + set-point encode' if c['with_setpoint_encode'] else ''}): "
           f"median {c['median_us']:.0f} us (target <= 200), p99 {c['p99_us']:.0f} us (target <= 500); "
           f"contact on {100 * c['contact_fraction']:.0f}% of cycles, FK <= {c['fk_iterations_max']} iterations")
-    print(f"  of which Pipeline.step: median {c['pipeline_step_median_us']:.0f} us, p99 {c['pipeline_step_p99_us']:.0f} us")
+    print(f"  quietest third of the run: median {c['best_block_median_us']:.0f} us, p99 {c['best_block_p99_us']:.0f} us; "
+          f"Pipeline.step alone: median {c['pipeline_step_median_us']:.0f} us, p99 {c['pipeline_step_p99_us']:.0f} us")
     for label, r in res["contact"].items():
         print(f"contact {label:>4} ({r['faces']:>6} faces): embree median {r['embree_median_us']:.1f} us "
               f"(p99 {r['embree_p99_us']:.1f}), every polygon {r['every_polygon_median_us']:.0f} us, "
@@ -211,6 +239,8 @@ def main() -> None:
     print(f"FK from the previous 1 kHz pose: median {f['median_us']:.0f} us, p99 {f['p99_us']:.0f} us, "
           f"iterations max {f['iterations_max']} (mean {f['iterations_mean']:.2f}), "
           f"max error {f['max_position_error_mm']:.1e} mm")
+    missed = [k for k, ok in res["met"].items() if not ok]
+    print("targets met" if not missed else f"targets missed: {', '.join(missed)} (shared machine: rerun to check)")
 
 
 if __name__ == "__main__":

@@ -4,7 +4,8 @@ Runs the plant alone (no firmware, no host) in lockstep at 1 kHz calls, the way 
 board drives it: read encoders and pressures, write valve counts (a simple per-link P-D loop
 standing in for the firmware, so the platform moves and the finger presses), step 1 ms.
 Cases: servo valve + sphere with a finger press; regulator valve + breast mesh with a slide.
-Target (issue #4): >= 20x real time for the plant alone.
+Target (issue #4): >= 20x real time for the plant alone. Wall-clock figures on a shared machine
+vary with load; the CPU-time figure is steadier.
 
     python benchmarks/bench_plant.py [--quick]
 """
@@ -31,11 +32,13 @@ def _case(valve: str, surface, script, seconds: float, substep_s: float | None =
     q = rig.sensors.encoder_mm_per_count
     prev = None
     steps = int(round(seconds * 1000))
-    t0 = time.perf_counter()
-    t_plant = 0.0
+    t_plant = t_io = 0.0
+    c_plant = 0.0
     for _ in range(steps):
+        s0 = time.perf_counter()
         plant.read_encoders(enc)
         plant.read_pressures(pres)
+        t_io += time.perf_counter() - s0
         ell = [e * q for e in enc]
         if prev is None:
             prev = ell
@@ -46,18 +49,25 @@ def _case(valve: str, surface, script, seconds: float, substep_s: float | None =
                 c = valves[i] + 2.0 * (25.0 - ell[i]) * 40.0 - 3.0 * (ell[i] - prev[i]) / 0.001
             valves[i] = min(4095, max(0, int(c)))
         prev = ell
-        plant.write_valves(valves)
         s0 = time.perf_counter()
+        plant.write_valves(valves)
+        s1 = time.perf_counter()
+        c0 = time.process_time()
         plant.step(0.001)
-        t_plant += time.perf_counter() - s0
-    wall = time.perf_counter() - t0
+        c_plant += time.process_time() - c0
+        s2 = time.perf_counter()
+        t_io += s1 - s0
+        t_plant += s2 - s1
     return {
         "valve": valve,
         "substep_s": cfg.substep_s,
         "simulated_s": seconds,
         "step_us": 1e6 * t_plant / steps,
+        "io_us": 1e6 * t_io / steps,
         "realtime_factor_step": seconds / t_plant,
-        "realtime_factor_with_io": seconds / wall,
+        "realtime_factor_step_cpu": seconds / c_plant,
+        "realtime_factor_with_io": seconds / (t_plant + t_io),
+        "finger_done": plant.finger.done,
     }
 
 
@@ -95,7 +105,8 @@ def main() -> None:
             continue
         print(f"{c['valve']:9s} substep {c['substep_s'] * 1e3:.2f} ms: {c['step_us']:6.1f} us per 1 ms step, "
               f"{c['realtime_factor_step']:5.1f}x real time (plant alone), "
-              f"{c['realtime_factor_with_io']:5.1f}x with sensor I/O")
+              f"({c['realtime_factor_step_cpu']:5.1f}x by CPU time; the machine is shared), "
+              f"I/O {c['io_us']:4.1f} us, {c['realtime_factor_with_io']:5.1f}x with it")
     print(json.dumps(out))
 
 

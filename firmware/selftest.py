@@ -114,7 +114,7 @@ def run_config(valve, res, step_ticks):
     plant.rods_clamped = True
     f0 = board.ctl.force_mn[0]
     fset = f0 + 500
-    for k in range(step_ticks // 2):
+    for _k in range(step_ticks // 2):
         seq = (seq + 1) & 0xFFFF
         _send(board, seq, MODE_FORCE, fset, 0, 0)
         _tick(board, plant, port, res, True)
@@ -126,7 +126,8 @@ def run_config(valve, res, step_ticks):
         res.fail("%s: force %d mN, set-point %d mN (> 2 %%)" % (valve, board.ctl.force_mn[0], fset))
         return
     # watchdog: stop sending; the safe state must come within 20 ticks (20 ms)
-    for k in range(25):
+    k = 0
+    for k in range(25):  # noqa: B007  (k is the trip time)
         _tick(board, plant, port, res, True)
         if board.mode == MODE_IDLE:
             break
@@ -139,12 +140,6 @@ def run_config(valve, res, step_ticks):
 
 def run(step_ticks=600):
     res = Result()
-    cpython_trace = None
-    if not MICROPYTHON:
-        import tracemalloc
-
-        cpython_trace = tracemalloc
-        tracemalloc.start()
     try:
         for valve in ("servo", "regulator"):
             run_config(valve, res, step_ticks)
@@ -154,32 +149,40 @@ def run(step_ticks=600):
         pass
     except Exception as exc:  # a selftest reports, it does not crash
         res.fail("%s: %s" % (type(exc).__name__, exc))
-    if cpython_trace is not None:
+    if res.ok and not MICROPYTHON:
         res.alloc = _cpython_retained(step_ticks)
-        cpython_trace.stop()
     return res
 
 
 def _cpython_retained(step_ticks):
-    """Bytes retained by steady-state ticks under CPython (tracemalloc, after a warm-up)."""
+    """Bytes retained by steady-state ticks under CPython: tracemalloc, counting only memory
+    allocated from firmware source lines, over a window that follows a warm-up and a first
+    window (in which counters leave CPython's small-int cache)."""
+    import os
     import tracemalloc
 
     plant = StubPlant("servo")
     port = StubPort(plant, TICK_HZ)
     board = Board(port)
     board.arm()
-    res = Result()
-    for k in range(100):
-        _send(board, k + 1, MODE_POSITION, 25000, 0, 0)
-        _tick(board, plant, port, res, False)
-    gc.collect()
-    before = tracemalloc.get_traced_memory()[0]
-    for k in range(100, 100 + step_ticks):
-        _send(board, k + 1, MODE_POSITION, 25000, 0, 0)
-        board.tick()
-    gc.collect()
-    after = tracemalloc.get_traced_memory()[0]
-    return max(0, after - before)
+    here = os.path.dirname(os.path.abspath(__file__))
+    only_fw = [tracemalloc.Filter(True, os.path.join(here, "*"))]
+    seq = 0
+    tracemalloc.start()
+    growth = 0
+    for window in range(3):
+        gc.collect()
+        before = tracemalloc.take_snapshot().filter_traces(only_fw)
+        for _k in range(step_ticks):
+            seq = (seq + 1) & 0xFFFF
+            _send(board, seq, MODE_POSITION, 25000, 0, 0)
+            board.tick()
+        gc.collect()
+        after = tracemalloc.take_snapshot().filter_traces(only_fw)
+        if window == 2:
+            growth = sum(st.size_diff for st in after.compare_to(before, "lineno"))
+    tracemalloc.stop()
+    return max(0, growth)
 
 
 def main():

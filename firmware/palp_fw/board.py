@@ -8,8 +8,8 @@
 
 from array import array
 
-from palp_fw import FIRMWARE_VERSION
 from palp_fw import safety as sf
+from palp_fw.comms import Comms
 from palp_fw.compat import clamp, const
 from palp_fw.control import (
     MODE_FORCE,
@@ -90,14 +90,8 @@ class Board:
         self.t0_us = port.ticks_us()
         self.uptime_ms = 0
         self._uptime_rem = 0
-        self.comms = None
         self.apply_params()
-        try:
-            from palp_fw.comms import Comms
-        except ImportError:  # PLACEHOLDER guard only while the protocol codec is absent
-            Comms = None
-        if Comms is not None:
-            self.comms = Comms(self, secret_key)
+        self.comms = Comms(self, secret_key)
 
     # ------------------------------------------------------------------ parameters
     def apply_params(self):
@@ -114,7 +108,16 @@ class Board:
             self.apply_params()
         return r
 
+    def params_count(self):
+        return self.params.count()
+
     # ------------------------------------------------------------------ commands
+    def set_mode(self, mode):
+        """PALP_CMD_SET_MODE: the mode to run until the next set-point says otherwise."""
+        if mode == MODE_HOLD and self.req_mode != MODE_HOLD:
+            self.ctl.latch_hold()
+        self.req_mode = mode
+
     def arm(self):
         """Returns 0 armed, or the status bits that prevent it (a latched fault)."""
         if self.safety.latched:
@@ -212,7 +215,7 @@ class Board:
             s |= sf.ST_ARMED
         if self.ft_present:
             s |= sf.ST_FT_PRESENT
-        if self.comms is not None and self.comms.signing_active():
+        if self.comms.signing_active():
             s |= sf.ST_SIGNING_ACTIVE
         return s
 
@@ -235,8 +238,7 @@ class Board:
         ctl.measure(self.enc, self.pres)
         saf.check_sensors(ctl.dpos_um, self.pres)
         # 2. receive: set-points are staged, control-plane messages handled
-        if self.comms is not None:
-            self.comms.poll()
+        self.comms.poll()
         # 3. the newest valid set-point
         if self.sp_staged:
             if self.armed:
@@ -276,11 +278,9 @@ class Board:
                 self.sp_late += 1
                 self.status_extra |= sf.ST_SETPOINT_LATE
             self.sp_in_period = False
-            if self.comms is not None:
-                self.comms.send_telemetry()
+            self.comms.send_telemetry()
             self.tlm_seq = (self.tlm_seq + 1) & _U16
             self.status_extra = 0
-        if self.comms is not None:
-            if self.ticks % self.hb_every == 0:
-                self.comms.send_heartbeat()
-            self.comms.send_fault_reports()
+        if self.ticks % self.hb_every == 0:
+            self.comms.send_heartbeat()
+        self.comms.send_fault_reports()

@@ -19,18 +19,18 @@ TABLE = (
     ("valve_type",       0.0,       0.0,    1.0),       # 0 servo valve (both chambers), 1 head-side regulator
     ("reg_kpa_per_cnt",  0.1221001, 0.001,  10.0),      # regulator DAC scaling (0..4095 = 0..500 kPa)
     # force-generation loop, seed 1 Fig. 4 (servo valve): Fg = p1 A1 - p2 A2 tracks Fref with T_pn
-    ("f_tpn_s",          0.006,     0.0005, 1.0),       # desired force time constant T_pn
+    ("f_tpn_s",          0.002,     0.0005, 1.0),       # desired force time constant T_pn
     ("f_rate_n_s_cnt",   2.0,       0.001,  1000.0),    # nominal dFg/dt per DAC count of opening
     ("f_kair_n_mm",      0.5,       0.0,    100.0),     # air-spring stiffness: dFg/dt = -kair * l_dot (Eq. 3's k_v term)
     ("f_ki_per_s",       30.0,      0.0,    1000.0),    # integral action relative to the P term
     ("f_umax_cnt",       2047.0,    0.0,    2047.0),    # valve opening limit around centre
     # force loop with the pressure regulator: p1_set = (Fref + p2 A2) / A1 + PI on the force error
-    ("r_kp_kpa_n",       0.0,       0.0,    1000.0),
+    ("r_kp_kpa_n",       20.0,       0.0,    1000.0),
     ("r_ki_kpa_n_s",     100.0,     0.0,    100000.0),
     ("r_kv_kpa_mm_s",    0.0,      -100.0,  100.0),     # velocity disturbance feed-forward
     # link position servo around the force loop
-    ("x_kp_n_mm",        0.25,      0.0,    40.0),
-    ("x_kd_n_mm_s",      0.01,      0.0,    1.0),
+    ("x_kp_n_mm",        0.6,      0.0,    40.0),
+    ("x_kd_n_mm_s",      0.015,      0.0,    1.0),
     ("x_ki_n_mm_s",      0.5,       0.0,    1000.0),
     ("x_ilim_n",         5.0,       0.0,    15.0),     # integrator clamp
     ("x_fmax_n",         20.0,      0.0,    100.0),     # force reference clamp
@@ -47,7 +47,7 @@ TABLE = (
     ("sup_min_kpa",      60.0,      0.0,    500.0),     # ...while the fed chamber stays below this
     ("sup_time_s",       0.25,      0.001,  100.0),     # ...for this long
     # control plane
-    ("hb_rate_hz",       10.0,      1.0,    10.0),
+    ("hb_rate_hz",       1.0,       1.0,    10.0),
 )
 # fmt: on
 
@@ -71,6 +71,9 @@ class Params:
             self.lo.append(float(row[2]))
             self.hi.append(float(row[3]))
         self.version = 0
+
+    def count(self):
+        return len(self.values)
 
     def index(self, name):
         """Index of `name` (str), or -1 when unknown."""

@@ -18,14 +18,13 @@ def bus_settings(interface: str | None = None, channel: str | None = None, bitra
     """Merge command-line options over python-can's own configuration sources."""
     given = {k: v for k, v in dict(interface=interface, channel=channel, bitrate=bitrate, fd=fd,
                                    data_bitrate=data_bitrate).items() if v is not None}
-    no_interface = None
     try:
         cfg = can.util.load_config(config=given, context=context)
     except (can.CanInterfaceNotImplementedError, ValueError) as exc:
         if '"None"' not in str(exc):  # python-can's way of saying no interface anywhere
             raise BusError(f"CAN configuration: {exc}") from None
-        cfg = no_interface = {}
-    if no_interface is not None or not cfg.get("interface"):
+        cfg = {}
+    if not cfg.get("interface"):
         raise BusError("no CAN interface configured: pass --interface/--channel, set CAN_INTERFACE and "
                        "CAN_CHANNEL, write ~/can.conf, or use --sim for the simulated board")
     if cfg["interface"] in _REFUSED:

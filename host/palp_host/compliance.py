@@ -7,7 +7,8 @@ changes, and when contact starts or ends (K⁻¹ → 0). A jump in K⁻¹ f is a
 reference, which the operator feels as a knock. So (1) the applied K⁻¹ follows its target
 through a first-order filter with time constant ``k_inv_time_constant_s`` (exact, α = e^{−dt/τ}),
 and (2) the offset K⁻¹ f is rate-limited to ``max_rate_mm_s`` and clamped to ``max_offset_mm``
-(the stroke is 50 mm; leave room for the reference model's overshoot). Both are far faster than
+(default 35 mm: the z range from home to the soft stroke limit is ~37 mm, and seed 2's 1 N at
+0.03 N/mm needs 33 mm; beyond the stroke the link references are clipped and flagged anyway). Both are far faster than
 G_r (≈ 8 rad/s), so they do not change what the operator feels in steady state.
 
 The realized stiffness for logs (seed 1 Fig. 11) is |f_t| / |Δ| with Δ = H − H_d (translation).
@@ -27,7 +28,7 @@ class ComplianceConfig:
     home_mm_rad: list[float] = field(default_factory=lambda: [0.0] * 6)  # H_d
     k_inv_time_constant_s: float = 0.02
     max_rate_mm_s: float = 200.0
-    max_offset_mm: float = 20.0
+    max_offset_mm: float = 35.0
 
     def validate(self, where: str) -> None:
         if len(self.home_mm_rad) != 6:

@@ -16,9 +16,9 @@ Below a force threshold the line is meaningless (Eq. 9 divides by |f|²), so the
 hysteresis (on/off thresholds) keeps noise from chattering the contact state.
 
 Surfaces: :class:`SphereSurface` (Eq. 10–11, analytic) and :class:`MeshSurface` (any triangle
-mesh; Embree BVH through embreex, ~1–3 µs a query at any size). :func:`every_polygon_intersect`
-is seed 2's method, vectorised Möller–Trumbore over all triangles: the test oracle and the
-benchmark's baseline.
+mesh; Embree BVH through embreex, ~5 µs a query from 5k to 100k faces, see
+benchmarks/bench_host.py). :func:`every_polygon_intersect` is seed 2's method, vectorised
+Möller–Trumbore over all triangles: the test oracle and the benchmark's baseline.
 """
 from __future__ import annotations
 

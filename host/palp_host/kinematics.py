@@ -18,8 +18,10 @@ import numpy as np
 
 from palp_host.config import RigConfig
 
-# Below this link residual (mm) one more Newton step is accurate to ~1e-8 mm: see fk_with_jacobian.
-QUADRATIC_MM = 1e-3
+# Below this link residual (2-norm, mm) one more Newton step is accurate to ≲ 3e-7 mm: on this rig
+# the error after one step from residual r is ≈ 0.01·r² mm (measured over the workspace, rotations
+# scaled by the 31 mm joint radius; see fk_with_jacobian).
+QUADRATIC_MM = 5e-3
 # Step halvings allowed in all (damped Newton, cold starts only).
 MAX_HALVINGS = 30
 
@@ -75,7 +77,8 @@ def cartesian_to_generalised_torque(tau_xyz: np.ndarray, h: np.ndarray) -> np.nd
 
 
 class Kinematics:
-    """IK, FK and J for one rig. Stateless apart from precomputed geometry; safe to share.
+    """IK, FK and J for one rig. No state between calls apart from precomputed geometry and one
+    scratch buffer, so share an instance within a thread, not across threads.
 
     ``max_tilt_rad`` bounds |θ| (and the workspace check) well away from the RPY singularity;
     ``max_condition`` is the largest condition number of J accepted as non-singular.
@@ -90,8 +93,7 @@ class Kinematics:
         self.soft_margin_mm = float(g.soft_margin_mm)
         self.max_tilt_rad = float(max_tilt_rad)
         self.max_condition = float(max_condition)
-        # FK works on Δh with one solve per step; these are reused buffers.
-        self._cross = np.empty((6, 3))
+        self._cross = np.empty((6, 3))  # scratch for _eval's cross product
 
     # ------------------------------------------------------------------ core evaluation
     def _eval(self, h: np.ndarray, J_out: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
@@ -183,13 +185,14 @@ class Kinematics:
         tol_mm: float = 1e-7,
         max_iter: int = 30,
     ) -> tuple[np.ndarray, int, np.ndarray]:
-        """As :meth:`fk`, also returning J (evaluated at the last Newton iterate, ≤ 1e-3 mm away).
+        """As :meth:`fk`, also returning J (evaluated at the last Newton iterate, ≲ 5e-3 mm away).
 
-        Stopping rule: done when every link residual is below ``tol_mm``; or, when the residual
-        is already below ``QUADRATIC_MM`` (1e-3 mm), take that last Newton step and stop without
-        re-evaluating: Newton's error after it is ≈ |r|²·|∂²ℓ|/|∂ℓ| ≲ (1e-3)²/150 mm ≈ 1e-8 mm,
-        far inside the 1e-6 mm target (the tests check against the true pose). This saves one
-        leg evaluation per cycle at 1 kHz.
+        Stopping rule: done when the link residual (2-norm) is below ``tol_mm``; or, when it is
+        already below ``QUADRATIC_MM`` (5e-3 mm), take that last Newton step and stop without
+        re-evaluating: Newton's error after it is ≈ 0.01·|r|² mm ≲ 3e-7 mm here, inside the 1e-6 mm
+        (1e-9 m) target (the tests check against the true pose). This saves one leg evaluation
+        per cycle when the platform moves slowly (≲ 5 mm/s at 1 kHz). Cold starts far from the
+        pose use damped Newton (step halving when the residual grows).
         """
         ell = np.asarray(ell_mm, dtype=float)
         if ell.shape != (6,):

@@ -8,9 +8,15 @@ Q = 1/(T_q s + 1). The ℓ̈ term is never formed: with v = ℓ̇,
 so F̂_e = Q[F_g − (b − m/T_q) v] − (m/T_q) v: one filter state per link, discretised exactly
 (zero-order hold, α = e^{−dt/T_q}), with v the backward difference of the encoder ℓ.
 
-``tare()`` (platform at rest, nobody touching) stores the current estimate as the offset: it
-holds the platform's weight and the pressure-sensor offsets at that pose. The weight's share per
-link changes a little with pose (≲ a few % over the workspace here); re-tare after a large move.
+``tare(J)`` (platform at rest, nobody touching) takes the current estimate as the zero: it holds
+the platform's weight (and pressure-sensor offsets). Given J at the tare pose, the offset is kept
+as a *wrench*, g_w = Jᵀ F̂ (about the hand origin), and mapped back through the current pose's J
+each cycle, offset(h) = J(h)⁻ᵀ g_w. The weight is a constant world-frame force, and its moment
+about the hand origin only changes with rotation, which stays position-controlled; so this is
+exact under translation, where a per-link offset is not: kept per link, the weight of this rig's
+0.3 kg platform would read as 0.16 N of push 10 mm below home and 0.54 N at 30 mm, and as 0.2 N
+sideways 10 mm off-centre, enough to move the Eq. 9 contact point by millimetres. Without J the
+offset is per link (sensor offsets only, or a fixed pose).
 
 F/T. ``FTWrench`` turns the board's measured wrench (sensor frame = platform frame at the sensor
 origin; the wrench the operator applies to the model) into the world-axis wrench about the hand
@@ -51,13 +57,20 @@ class ObserverConfig:
 
 @dataclass(frozen=True)
 class FTConfig:
-    """Where the F/T sensor sits: its origin in the platform frame (mm); axes = platform axes."""
+    """Where the F/T sensor sits: its origin in the platform frame (mm); axes = platform axes.
+
+    filter_time_constant_s: first-order low-pass on the sensor wrench (0 = none). Sensor noise
+    moves the Eq. 9 line by σ_τ/|f| (0.5 N·mm at 1 N is 0.5 mm); 5 ms cuts that ~3× at a lag
+    well inside G_r's.
+    """
 
     sensor_origin_mm: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    filter_time_constant_s: float = 0.005
 
     def validate(self, where: str) -> None:
         if len(self.sensor_origin_mm) != 3:
             raise ConfigError(f"{where}.sensor_origin_mm: expected [x, y, z] mm")
+        require_range(where, "filter_time_constant_s", self.filter_time_constant_s, 0.0, 10.0)
 
 
 def link_force_n(p1_kpa: np.ndarray, p2_kpa: np.ndarray, a1_mm2: float, a2_mm2: float) -> np.ndarray:
@@ -82,6 +95,8 @@ class DisturbanceObserver:
         self._z = np.zeros(6)  # filter state Q[F_g − (b − m/T_q) v]
         self._ell_prev: np.ndarray | None = None
         self.offset_n = np.zeros(6)
+        self.offset_now_n = self.offset_n
+        self._tare_wrench: np.ndarray | None = None
         self.raw_n = np.zeros(6)  # last untared estimate
         self._alpha_dt = math.nan
         self._alpha = 0.0
@@ -90,12 +105,17 @@ class DisturbanceObserver:
 
     def reset(self) -> None:
         """Forget the filter state and the previous ℓ (keeps the tare offset)."""
-        self._z[:] = 0.0
+        self._z = np.zeros(6)
         self._ell_prev = None
         self.raw_n = np.zeros(6)
 
-    def update(self, p1_kpa, p2_kpa, ell_mm, dt_s: float) -> np.ndarray:
-        """One observer step; returns the tared F_e (6,) N (positive compresses the link)."""
+    def update(self, p1_kpa, p2_kpa, ell_mm, dt_s: float, J: np.ndarray | None = None) -> np.ndarray:
+        """One observer step; returns the tared F_e (6,) N (positive compresses the link).
+
+        J: the Jacobian at the current pose, needed to map a wrench tare (see :meth:`tare`).
+        ``offset_now_n`` holds the offset subtracted this cycle: the links' static load, i.e.
+        the gravity feed-forward at this pose.
+        """
         ell = np.asarray(ell_mm, dtype=float)
         F_g = link_force_n(p1_kpa, p2_kpa, self.a1_mm2, self.a2_mm2)
         if self._ell_prev is None:
@@ -117,11 +137,21 @@ class DisturbanceObserver:
             self._z = self._alpha * self._z + (1.0 - self._alpha) * F_g - self._ku * dl
             self.raw_n = self._z - self._ky * dl
         self._ell_prev = ell
-        return self.raw_n - self.offset_n
+        if J is None or self._tare_wrench is None:
+            self.offset_now_n = self.offset_n
+        else:
+            self.offset_now_n = np.linalg.solve(J.T, self._tare_wrench)
+        return self.raw_n - self.offset_now_n
 
-    def tare(self) -> np.ndarray:
-        """Take the current (untared) estimate as the zero: weight and offsets. Returns the offset (N)."""
+    def tare(self, J: np.ndarray | None = None) -> np.ndarray:
+        """Take the current (untared) estimate as the zero: weight and offsets (see module doc).
+
+        J: the Jacobian at the current pose (keeps the offset as a wrench), or None (per link).
+        Returns the per-link offset (N) at the current pose.
+        """
         self.offset_n = self.raw_n.copy()
+        self.offset_now_n = self.offset_n
+        self._tare_wrench = None if J is None else J.T @ self.raw_n
         return self.offset_n.copy()
 
 
@@ -133,6 +163,7 @@ class FTWrench:
         self.origin_mm = np.asarray(self.cfg.sensor_origin_mm, dtype=float)
         self.offset = np.zeros(6)  # sensor-frame tare
         self.last_sensor = np.zeros(6)
+        self._filtered: np.ndarray | None = None
 
     def world_wrench(self, wrench_sensor, h: np.ndarray) -> np.ndarray:
         """Cartesian [f (N), τ about x, y, z (N·mm)] about the hand origin, world axes."""
@@ -147,12 +178,28 @@ class FTWrench:
         tau = R @ w[3:] + np.cross(R @ self.origin_mm, f)
         return np.concatenate((f, tau))
 
-    def update(self, wrench_sensor, h: np.ndarray, J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(F_e (6,) N, w_ext (6,) generalised like Jᵀ F) from the sensor wrench at pose h."""
-        wc = self.world_wrench(wrench_sensor, h)
+    def update(self, wrench_sensor, h: np.ndarray, J: np.ndarray, dt_s: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(F_e (6,) N, w_ext (6,) generalised like Jᵀ F) from the sensor wrench at pose h.
+
+        With dt_s, the sensor wrench first goes through the configured low-pass (exact
+        first-order, state in the sensor frame); without it, the raw wrench is used.
+        """
+        w = np.asarray(wrench_sensor, dtype=float)
+        tau = self.cfg.filter_time_constant_s
+        if dt_s is not None and tau > 0.0:
+            if self._filtered is None:
+                self._filtered = w.copy()
+            else:
+                a = math.exp(-dt_s / tau)
+                self._filtered = a * self._filtered + (1.0 - a) * w
+            w = self._filtered
+        wc = self.world_wrench(w, h)
         w_ext = np.concatenate((wc[:3], cartesian_to_generalised_torque(wc[3:], h)))
         F_e = -np.linalg.solve(J.T, w_ext)
         return F_e, w_ext
+
+    def reset(self) -> None:
+        self._filtered = None
 
     def tare(self) -> np.ndarray:
         """Zero the sensor at the last reading (nobody touching); returns the sensor-frame offset."""

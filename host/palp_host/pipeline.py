@@ -23,8 +23,8 @@ cycle reports no contact and holds H_d (position control). ``auto_tare_after_cyc
 telemetry raises PipelineError, an FK failure KinematicsError (the session decides what to do;
 a failed step changes nothing but the FK warm start).
 
-Force feed-forward: the tare offset (the links' static load at rest: the platform's weight and
-sensor offsets) plus ``force_ff_gain`` × F_e (default 0: the board's servo rejects the
+Force feed-forward: the tare offset mapped to the current pose (the links' static load: the
+platform's weight; see observer.py for why the tare is kept as a wrench) plus ``force_ff_gain`` × F_e (default 0: the board's servo rejects the
 operator's load itself; raising it makes the servo stiffer against it, at the observer's noise).
 """
 from __future__ import annotations
@@ -62,7 +62,7 @@ class ControlConfig:
     home_mm_rad: list[float] = field(default_factory=lambda: [0.0] * 6)
     k_inv_time_constant_s: float = 0.02
     max_rate_mm_s: float = 200.0
-    max_offset_mm: float = 20.0
+    max_offset_mm: float = 35.0
     force_ff_gain: float = 0.0
 
     def validate(self, where: str) -> None:
@@ -152,7 +152,9 @@ class Pipeline:
         )
         self.refmodel = ReferenceModel(RefModelConfig(cc.a, cc.b, cc.c), n=6)
         self.h_d = np.asarray(cc.home_mm_rad, dtype=float)
-        self.kin.workspace_check(self.h_d)
+        why = self.kin.workspace_violation(self.h_d)
+        if why is not None:
+            raise ConfigError(f"control.home_mm_rad: the home pose H_d is outside the workspace: {why}")
         g = rig.geometry
         self.ref_lo = g.soft_margin_mm
         self.ref_hi = g.stroke_mm - g.soft_margin_mm
@@ -173,6 +175,7 @@ class Pipeline:
         self.refmodel.reset(self._h)
         self.compliance.reset()
         self.observer.reset()
+        self.ft.reset()
         self.detector.reset()
         self._started = h is not None
         self._cycles = 0
@@ -181,7 +184,8 @@ class Pipeline:
         """Zero the force estimate at rest (nobody touching): the observer's offset (also the
         F/T sensor's, when one reports). Returns the per-link static load (N), which becomes the
         gravity feed-forward."""
-        self.gravity_ff_n = self.observer.tare()
+        self.observer.tare(self.kin.jacobian(self._h))
+        self.gravity_ff_n = self.observer.offset_now_n
         self.ft.tare()
         self.detector.reset()
         self.tared = True
@@ -213,11 +217,13 @@ class Pipeline:
             wrench = _vec6(tel, "wrench")
             if not math.isfinite(float(wrench.sum())):
                 raise PipelineError(f"telemetry wrench is not finite: {wrench.tolist()}")
-            F_e, w_ext = self.ft.update(wrench, h, J)
-            self.observer.update(p1, p2, ell, dt_s)
+            F_e, w_ext = self.ft.update(wrench, h, J, dt_s)
+            self.observer.update(p1, p2, ell, dt_s, J)
         else:
-            F_e = self.observer.update(p1, p2, ell, dt_s)
+            F_e = self.observer.update(p1, p2, ell, dt_s, J)
             w_ext = -(J.T @ F_e)
+        if self.tared:
+            self.gravity_ff_n = self.observer.offset_now_n
         f_world = w_ext[:3]
         tau_world = generalised_to_cartesian_torque(w_ext[3:], h)
         wrench_world = np.concatenate((f_world, tau_world))

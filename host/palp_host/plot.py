@@ -118,6 +118,7 @@ def draw_step(data: Data, fig) -> str:
     recs = data[topics.POSE]
     t, h = series(recs, "h", 6, t0)
     _, hr = series(recs, "h_r", 6, t0)
+    _, hc = series(recs, "h_cmd", 6, t0)
     spans = np.nanmax(hr[:, :3], axis=0) - np.nanmin(hr[:, :3], axis=0)
     if not np.isfinite(spans).any():
         raise PlotError("step: /host/pose holds no reference h_r")
@@ -129,6 +130,7 @@ def draw_step(data: Data, fig) -> str:
     ax = fig.add_subplot(1, 1, 1)
     ax.plot(t, hr[:, axis], "k--", lw=1, label="reference $h_r$")
     ax.plot(t, model, "b-", lw=1.5, label="$G_r$ model (A=38, B=410, C=1400)")
+    ax.plot(t, hc[:, axis], "c:", lw=1.2, label="host command $h_{cmd}$")
     ax.plot(t, h[:, axis], "r-", lw=1, label="measured $h$")
     ax.set_xlabel("time [s]")
     ax.set_ylabel(f"{name} [mm]")

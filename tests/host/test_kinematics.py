@@ -168,3 +168,13 @@ def test_fk_cold_start_from_home_reaches_a_far_pose(kin):
 def test_fk_of_inconsistent_links_says_no_pose_fits(kin):
     with pytest.raises(KinematicsError, match="no pose fits"):
         kin.fk(np.array([0.0, 50.0, 0.0, 50.0, 0.0, 50.0]))
+
+
+@settings(max_examples=40, deadline=None)
+@given(pose, st.tuples(*[st.floats(-1, 1) for _ in range(6)]).map(np.array))
+def test_slow_motion_needs_one_newton_step(kin, h, direction):
+    # ≲ 2 mm/s at 1 kHz: the residual is below QUADRATIC_MM, one step is already exact
+    step = direction * np.array([0.001, 0.001, 0.001, 3e-5, 3e-5, 3e-5])
+    got, iterations = kin.fk(kin.ik(h + step), h)
+    assert iterations <= 1
+    np.testing.assert_allclose(got, h + step, atol=1e-6)

@@ -119,3 +119,47 @@ def test_ft_tare_zeroes_the_sensor():
 def test_observer_config_errors_name_the_key():
     with pytest.raises(ValueError, match="observer.filter_time_constant_s"):
         from_dict(ObserverConfig, {"filter_time_constant_s": 0.0}, "observer")
+
+
+def test_wrench_tare_is_exact_for_the_weight_under_translation(rig, kin):
+    # the weight is a constant world wrench; per-link loads change with pose, the tare follows
+    weight = np.array([0.0, 0.0, -2.94, 0.0, 0.0, 0.0])
+    a1, a2 = rig.cylinder.head_area_mm2, rig.cylinder.rod_area_mm2
+    obs = DisturbanceObserver(rig, CFG)
+
+    def sample(h):
+        J = kin.jacobian(h)
+        F = -np.linalg.solve(J.T, weight)
+        return (F * 1e3 + 150.0 * a2) / a1, J
+
+    p1, J0 = sample(np.zeros(6))
+    obs.update(p1, np.full(6, 150.0), kin.ik(np.zeros(6)), 1e-3, J0)
+    obs.tare(J0)
+    h = np.array([8.0, -5.0, -25.0, 0.0, 0.0, 0.0])
+    p1, J = sample(h)
+    obs.reset()  # a fresh start at the new pose: no velocity transient
+    est = obs.update(p1, np.full(6, 150.0), kin.ik(h), 1e-3, J)
+    np.testing.assert_allclose(est, 0.0, atol=1e-9)
+
+
+def test_per_link_tare_is_not_exact_away_from_the_tare_pose(rig, kin):
+    # why the wrench tare exists: the same case with a per-link offset reads a phantom push
+    weight = np.array([0.0, 0.0, -2.94, 0.0, 0.0, 0.0])
+    J0, J = kin.jacobian(np.zeros(6)), kin.jacobian(np.array([0.0, 0.0, -30.0, 0.0, 0.0, 0.0]))
+    phantom = -(J.T @ (-np.linalg.solve(J.T, weight) + np.linalg.solve(J0.T, weight)))
+    assert abs(phantom[2]) > 0.3
+
+
+def test_ft_low_pass_follows_a_step_with_its_time_constant(kin):
+    ft = FTWrench(FTConfig(filter_time_constant_s=0.005))
+    J = kin.jacobian(np.zeros(6))
+    ft.update(np.zeros(6), np.zeros(6), J, 1e-3)
+    for _ in range(5):
+        _, w = ft.update([0.0, 0.0, -1.0, 0.0, 0.0, 0.0], np.zeros(6), J, 1e-3)
+    assert w[2] == pytest.approx(-(1.0 - math.exp(-1.0)))
+
+
+def test_ft_without_dt_uses_the_raw_wrench(kin):
+    ft = FTWrench(FTConfig(filter_time_constant_s=0.005))
+    _, w = ft.update([0.0, 0.0, -1.0, 0.0, 0.0, 0.0], np.zeros(6), kin.jacobian(np.zeros(6)))
+    assert w[2] == pytest.approx(-1.0)

@@ -13,11 +13,11 @@ from .conftest import telemetry
 
 R_SHELL = 85.4
 P2 = 150.0
-STATIC_N = 0.4  # per-link static load (weight share) the tare must remove
+WEIGHT = np.array([0.0, 0.0, -2.94, 0.0, 0.0, 0.0])  # the 0.3 kg platform's weight at the hand origin
 
 
 class IdealRig:
-    """Links follow ℓ_ref exactly one cycle later; pressures balance a static load plus the
+    """Links follow ℓ_ref exactly one cycle later; pressures balance the platform's weight plus the
     operator's force at a platform-frame point (quasi-static, Eq. 4 without m, b)."""
 
     def __init__(self, pipe: Pipeline, point_platform, force_world):
@@ -41,7 +41,7 @@ class IdealRig:
         self.h, _ = self.kin.fk(self.ell, self.h)
         J = self.kin.jacobian(self.h)
         w = self.wrench(pushing)
-        F_e = -np.linalg.solve(J.T, w) + STATIC_N
+        F_e = -np.linalg.solve(J.T, w + WEIGHT)
         p1 = (F_e * 1e3 + P2 * self.a2) / self.a1
         ft = None
         if with_wrench:
@@ -156,11 +156,12 @@ def test_set_point_is_ik_of_the_command_and_j_times_its_rate(rig):
     np.testing.assert_allclose(c.vel_mm_s, pipe.kin.jacobian(c.h_cmd) @ c.hdot_cmd, atol=1e-9)
 
 
-def test_force_feed_forward_is_the_tared_static_load(rig):
-    pipe = make(rig)
+def test_force_feed_forward_is_the_weight_load_at_the_current_pose(rig):
+    pipe = make(rig, uniform(0.05))
     m = tared(pipe, IdealRig(pipe, TOP, [0.0, 0.0, -0.5]))
-    c = m.run(5, pushing=False)
-    np.testing.assert_allclose(c.force_ff_n, STATIC_N, atol=1e-6)
+    c = m.run(3000)  # pressed 10 mm down: the weight's share per link has changed
+    expected = -np.linalg.solve(pipe.kin.jacobian(c.h).T, WEIGHT)
+    np.testing.assert_allclose(c.force_ff_n, expected, atol=1e-6)
 
 
 def test_same_telemetry_gives_bit_identical_cycles(rig):
@@ -258,3 +259,28 @@ def test_mesh_contact_is_found_in_the_platform_frame_at_a_tilted_pose(rig):
     np.testing.assert_allclose(c.contact.point_mm, point, atol=1e-6)
     assert c.h[2] < -1.0  # and the platform yields along the push
     np.testing.assert_allclose(c.contact.normal, [0.0, 0.0, 1.0], atol=1e-12)
+
+
+def test_home_pose_outside_the_workspace_is_a_config_error(rig):
+    with pytest.raises(ConfigError, match="control.home_mm_rad: the home pose H_d is outside the workspace"):
+        make(rig, {"control": {"home_mm_rad": [0.0, 0.0, 40.0, 0.0, 0.0, 0.0]}})
+
+
+def test_position_control_follows_g_r_in_every_direction(rig):
+    # with a link servo that tracks ℓ_ref exactly, H/H_r is the host's reference model: a step
+    # from h0 back to H_d follows Eq. 5's step response on all six axes, rotation included
+    from .test_refmodel import continuous_step
+
+    pipe = make(rig, {"auto_tare_after_cycles": 0})
+    h0 = np.array([2.0, -1.5, 1.0, 0.02, -0.01, 0.015])
+    pipe.reset(h0)
+    m = IdealRig(pipe, TOP, [0.0, 0.0, 0.0])
+    m.h, m.ell = h0.copy(), pipe.kin.ik(h0)
+    hs = []
+    for _ in range(800):
+        c = pipe.step(m.telemetry(pushing=False), 1e-3)
+        m.ell = c.ref_mm
+        hs.append(c.h)
+    t = 1e-3 * np.arange(len(hs) - 1)  # telemetry k+1 shows h_cmd after k+1 model steps
+    expected = h0 * (1.0 - continuous_step(t + 1e-3)[:, None])
+    np.testing.assert_allclose(np.array(hs[1:]), expected, atol=1e-6)

@@ -146,9 +146,42 @@ def test_finger_before_start_parks_and_does_nothing(rig):
     assert np.allclose(plant.truth().finger_mm, [0.0, 0.0, 160.0], atol=1e-9)
 
 
-def test_press_off_the_model_is_refused_with_the_point_named(rig):
-    plant = palp_sim.Plant(ground_cfg(), rig, seed=1, finger=FingerConfig(
-        script=[FingerSegment(kind="press", point_mm=[200.0, 0.0])]))
+def test_script_point_off_the_model_is_refused_at_construction(rig):
+    from palp_host.config import ConfigError
+
+    script = [FingerSegment(kind="hold"), FingerSegment(kind="press", point_mm=[200.0, 0.0])]
+    with pytest.raises(ConfigError, match=r"finger\.script\[1\] \(press\): point \[200.0, 0.0\] mm is off"):
+        palp_sim.Plant(ground_cfg(), rig, seed=1, finger=FingerConfig(script=script))
+
+
+def test_surface_without_queries_is_refused(rig):
+    with pytest.raises(TypeError, match="no query"):
+        palp_sim.Plant(ground_cfg(), rig, seed=1, surface=object())
+
+
+@pytest.mark.parametrize("xy", [(40.0, 60.0), (20.0, 60.0), (60.0, 20.0)])
+def test_press_on_the_breast_lattice_touches_the_lattice_point(rig, xy):
+    # seed 2, Fig. 7: presses along the normal at lattice points; the mesh is placed so that the
+    # F/T sensor position (40, 50) is the platform origin
+    import json
+
+    import palp_data
+    from palp_sim.surfaces import from_mesh_file
+
+    lattice = json.loads(palp_data.path("meshes", "breast_lattice.json").read_text())
+    pt = next(p for p in lattice["points"] if (p["x"], p["y"]) == xy)
+    surface = from_mesh_file(palp_data.path("meshes", "breast.stl"), (-40.0, -50.0, 0.0))
+    target = np.array([pt["x"] - 40.0, pt["y"] - 50.0, pt["z"]])
+    seg = FingerSegment(kind="press", point_mm=list(target[:2]), force_n=1.0, ramp_s=0.1, hold_s=0.1,
+                        release_s=0.1, standoff_mm=2.0)
+    plant = palp_sim.Plant(ground_cfg(), rig, seed=1, surface=surface, finger=FingerConfig(
+        script=[seg], start_mm=list(target + 12.0 * np.array(pt["normal"]))))
     plant.finger.start(0.0)
-    with pytest.raises(ValueError, match=r"\[200.0, 0.0\].*off the tissue model"):
+    cps = []
+    for _ in range(1500):
         plant.step(0.001)
+        t = plant.truth()
+        if t.contact_point is not None and np.linalg.norm(t.contact_force) > 0.9:
+            cps.append(t.contact_point)
+    assert cps
+    assert np.linalg.norm(np.array(cps) - target, axis=1).max() < 0.15  # mm; the mesh's faceting

@@ -246,3 +246,28 @@ def test_lockstep_never_sleeps(rig, monkeypatch):
     for _ in range(50):
         plant.step(0.01)
     assert naps == []
+
+
+def test_finger_load_compresses_the_air_springs_as_jt_k_j_predicts(rig):
+    # Valves closed: the platform is held by six air springs k_i = n·p·A²/V (both chambers). A 1 N
+    # press straight down on the top of the shell must sink it by (Jᵀ K J)⁻¹ f.
+    from palp_sim.geometry import link_jacobian
+
+    script = [FingerSegment(kind="press", point_mm=[0.0, 0.0], force_n=1.0, ramp_s=0.2, hold_s=3.0,
+                            release_s=0.1, standoff_mm=1.0)]
+    cfg = quiet_cfg(viscous_n_s_per_mm=0.02, coulomb_n=0.0)
+    plant = palp_sim.Plant(cfg, rig, seed=1, finger=FingerConfig(start_mm=[0.0, 0.0, 94.0], script=script))
+    t0 = plant.truth()
+    A1, A2, n, patm = rig.cylinder.head_area_mm2, rig.cylinder.rod_area_mm2, cfg.polytropic_n, cfg.atmosphere_kpa
+    V1 = plant.V1_0 + A1 * t0.link_mm
+    V2 = plant.V2_0 + A2 * (rig.geometry.stroke_mm - t0.link_mm)
+    k = n * (t0.p1_kpa + patm) * A1**2 / V1 * 1e-3 + n * (t0.p2_kpa + patm) * A2**2 / V2 * 1e-3
+    J = link_jacobian(np.zeros(6), rig.base_mm, rig.platform_mm)
+    plant.finger.start(0.0)
+    for _ in range(2500):
+        plant.step(0.001)
+    t = plant.truth()
+    assert abs(np.linalg.norm(t.contact_force) - 1.0) < 0.01
+    expect = np.linalg.solve(J.T @ np.diag(k) @ J, np.concatenate([t.contact_force, [0.0, 0.0, 0.0]]))
+    assert abs(t.pose[2] - expect[2]) < 0.03 * abs(expect[2])  # ≈ −0.43 mm
+    assert np.allclose(t.link_mm - t0.link_mm, J @ t.pose, atol=0.01 * abs(expect[2]))

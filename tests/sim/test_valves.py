@@ -140,3 +140,28 @@ def test_regulator_holds_the_rod_side_constant(rig):
         plant.step(0.001)
     t = plant.truth()
     assert np.allclose(t.p2_kpa, 150.0, atol=2.0)
+
+
+def test_friction_opposes_motion_and_is_odd():
+    from palp_sim.pneumatics import friction_n
+
+    for v in (0.01, 0.3, 5.0, 80.0):
+        f = friction_n(v, 0.03, 0.0005, 0.02, 2.0, 1 / 0.5)
+        assert f > 0.0 and friction_n(-v, 0.03, 0.0005, 0.02, 2.0, 1 / 0.5) == -f
+    assert friction_n(0.0, 0.03, 0.0005, 0.02, 2.0, 1 / 0.5) == 0.0
+
+
+def test_friction_is_coulomb_plus_viscous_when_sliding_fast():
+    from palp_sim.pneumatics import friction_n
+
+    # 30 mN Coulomb + 0.5 N·s/m at 50 mm/s, Stribeck excess gone (v ≫ 2 mm/s)
+    assert math.isclose(friction_n(50.0, 0.03, 0.0005, 0.02, 2.0, 1 / 0.5), 0.03 + 0.025, rel_tol=1e-6)
+
+
+def test_stribeck_adds_breakaway_friction_at_low_speed():
+    from palp_sim.pneumatics import friction_n
+
+    low = friction_n(2.0, 0.03, 0.0, 0.02, 2.0, 1 / 0.5)
+    without = friction_n(2.0, 0.03, 0.0, 0.0, 2.0, 1 / 0.5)
+    assert low > without + 0.005
+    assert friction_n(1.5, 0.03, 0.0, 0.02, 2.0, 1 / 0.5) > friction_n(20.0, 0.03, 0.0, 0.02, 2.0, 1 / 0.5)

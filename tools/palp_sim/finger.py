@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import math
 
+from palp_host.config import ConfigError
+
 from .config import FingerConfig, FingerSegment
 
 TOUCH_FORCE_N = 0.02
@@ -72,9 +74,20 @@ class VirtualFinger:
         self._gen = None
 
     # ------------------------------------------------------------------ public
+    def check_script(self, script: list[FingerSegment] | None = None) -> None:
+        """Raise ConfigError naming the segment when a script point is off the tissue model."""
+        for k, seg in enumerate(self.script if script is None else script):
+            for p in ([seg.point_mm] if seg.point_mm else []) + list(seg.points_mm or []):
+                try:
+                    self.surface_point(p)
+                except ValueError:
+                    raise ConfigError(f"finger.script[{k}] ({seg.kind}): point {list(p)} mm is off the "
+                                      f"tissue model") from None
+
     def start(self, t_s: float, script: list[FingerSegment] | None = None) -> None:
         """Run the script (the configured one, or ``script``) from time ``t_s``."""
         if script is not None:
+            self.check_script(script)
             self.script = list(script)
         self.started_at = t_s
         self.done = False
@@ -228,14 +241,15 @@ class VirtualFinger:
         seg_len = [math.dist(a, b) for a, b in zip(surf[:-1], surf[1:], strict=True)]
         total = sum(seg_len)
         t0 = self._t
+        k, done_len = 0, 0.0  # current segment and the path length before it
         while True:
             s = (self._t - t0) * speed
             if s >= total:
                 break
-            k = 0
-            while s > seg_len[k] and k < len(seg_len) - 1:
-                s -= seg_len[k]
+            while k < len(seg_len) - 1 and s - done_len > seg_len[k]:
+                done_len += seg_len[k]
                 k += 1
+            s -= done_len
             a, b = path_world[k], path_world[k + 1]
             f = s / seg_len[k] if seg_len[k] > 0 else 1.0
             self.target[:] = [a[i] + f * (b[i] - a[i]) for i in range(3)]

@@ -1,18 +1,20 @@
 """The plant: rigid 6-DOF platform + tissue model on six pneumatic cylinders, valves, sensors in
 raw counts, and the virtual finger.
 
-Integration: fixed sub-step h = ``PlantConfig.substep_s`` (default 0.5 ms); ``step(dt)`` takes
-ceil(dt/h) equal sub-steps. Per sub-step, in this order:
+Integration: fixed sub-step h = ``PlantConfig.substep_s`` (default 1 ms: one sub-step per 1 kHz
+tick); ``step(dt)`` takes ceil(dt/h) equal sub-steps. Per sub-step, in this order:
 
-1. legs, cylinder forces (pressures, friction, end stops) and the finger contact from the state;
-2. semi-implicit (symplectic) Euler for the rigid body: velocities first (Newton-Euler about the
-   centre of mass, Euler's equations in body axes), the fingertip likewise;
-3. chamber pressures with the NEW leg velocities, by a linearly implicit Euler step per chamber
-   (the laminar-region and choked-exhaust flows are stiff: τ ≈ 0.3 ms at 2.6 cm³), which makes
-   the (velocity, pressure) air-spring pair symplectic and energy-stable;
-4. positions; the orientation by an exact Rodrigues rotation of ω·h.
+1. legs from the pose; the finger contact (penalty + stick/slip friction) from the state;
+2. chamber pressures: the volume term of dp/dt = nRT/V·ṁ − n·p/V·dV/dt exactly (p·Vⁿ is constant
+   while no air flows, so a closed chamber is a conservative spring of the position alone), then
+   the flow term by a linearly implicit Euler step in p (the laminar region near r = 1 has
+   τ ≈ 0.3 ms at 4 cm³, stiffer than h); a regulator step never crosses its set-point;
+3. link forces from the new pressures, friction (regularized Coulomb + viscous [+ Stribeck]) and
+   end stops; the wrench about the centre of mass;
+4. symplectic Euler for the rigid body and the fingertip: velocities (Newton-Euler, Euler's
+   equations in body axes), then positions; the orientation by an exact Rodrigues rotation.
 
-Valve spools / regulator pilots are first-order lags integrated exactly (exponential).
+Valve spools and regulator pilots are first-order lags integrated exactly (exponential).
 Everything is plain Python floats: for 6 cylinders this beats numpy's per-call overhead.
 Internally: mm, s, kg, N, N·mm, absolute kPa.
 """
@@ -29,9 +31,10 @@ from palp_host.config import RigConfig
 from .config import FingerConfig, PlantConfig
 from .finger import VirtualFinger
 from .geometry import matrix_rpy
-from .pneumatics import Orifice, chamber_flow, flow_coefficient, pressure_gain
+from .pneumatics import Orifice, chamber_flow, flow_coefficient, friction_n, pressure_gain
 
 _NOISE_BLOCK = 4096
+_sqrt = math.sqrt
 
 
 @dataclass(frozen=True)
@@ -80,7 +83,12 @@ class Plant:
         self.rig = rig
         self.seed = int(seed)
         self.surface = surface if surface is not None else Sphere(85.4, (0.0, 0.0, 0.0))
+        for name in ("query", "project"):
+            if not callable(getattr(self.surface, name, None)):
+                raise TypeError(f"Plant surface {self.surface!r} has no {name}(); use palp_sim.surfaces.Sphere "
+                                "or palp_sim.surfaces.from_mesh_file")
         self.finger = VirtualFinger(finger if finger is not None else FingerConfig(), self.surface)
+        self.finger.check_script()
         self._rng = np.random.default_rng(self.seed)
         self._noise = []
         self._noise_i = 0
@@ -128,7 +136,6 @@ class Plant:
         self.rod_set = cfg.rod_side_kpa + self.patm
         self._counts = [2048] * 6
         self.ell = [0.0] * 6
-        self.legF = [0.0] * 6
         self.contact_p = None
         self.contact_f = (0.0, 0.0, 0.0)
         self._geom = [[0.0] * 7 for _ in range(6)]  # per leg: ux, uy, uz, rx, ry, rz, ell
@@ -137,6 +144,13 @@ class Plant:
         self._wall0 = None
         self._anchor = None  # friction stick point, platform frame
         self._contact_w = (0.0, 0.0, 0.0)
+        o = self.orifice
+        self._consts = (
+            self.patm, self.ps, self.A1, self.A2, self.A1 * 1e-3, self.A2 * 1e-3,  # kPa·mm² -> N
+            cfg.coulomb_n, cfg.viscous_n_s_per_mm, 1.0 / cfg.friction_velocity_mm_s,
+            cfg.stribeck_n, cfg.stribeck_velocity_mm_s, cfg.end_stop_n_per_mm, cfg.end_stop_n_s_per_mm,
+            self.stroke, self.L0, self.gain, self.n, self.V1_0, self.V2_0, o.b, o.r_lam, o.slope_lam,
+            self.servo, self.kC, self.kL, self.kR, self.rod_set, 1.0 / cfg.regulator_band_kpa)
         self._balance_at_home()
         self._ft_zero = None
         if cfg.ft_fitted and cfg.ft_tare:
@@ -206,17 +220,24 @@ class Plant:
         s = self.rig.sensors
         top = (1 << s.pressure_bits) - 1
         scale = top / s.pressure_full_scale_kpa
-        noisy = self.cfg.noise
-        sd = self.cfg.pressure_noise_kpa
         patm = self.patm
-        for i in range(12):
-            p = (self.p1[i] if i < 6 else self.p2[i - 6]) - patm
-            if noisy:
-                x = (p + sd * self._normal()) * scale
-                c = int(math.floor(x + 0.5))
-            else:
-                c = int(math.floor(p * scale + 0.5))
-            out12[i] = 0 if c < 0 else (top if c > top else c)
+        p1, p2 = self.p1, self.p2
+        if self.cfg.noise:
+            if self._noise_i + 12 > len(self._noise):
+                self._noise = self._rng.standard_normal(_NOISE_BLOCK).tolist()
+                self._noise_i = 0
+            k = self._noise_i
+            self._noise_i = k + 12
+            nz, sd = self._noise, self.cfg.pressure_noise_kpa
+            for i in range(12):
+                p = (p1[i] if i < 6 else p2[i - 6]) - patm + sd * nz[k + i]
+                c = int(p * scale + 0.5) if p > 0.0 else 0
+                out12[i] = top if c > top else c
+        else:
+            for i in range(12):
+                p = (p1[i] if i < 6 else p2[i - 6]) - patm
+                c = int(p * scale + 0.5) if p > 0.0 else 0
+                out12[i] = top if c > top else c
 
     def read_ft(self, out6) -> bool:
         """F/T counts (int16; 1 mN, 0.1 N·mm per count by default) of the load the model puts on the
@@ -314,7 +335,6 @@ class Plant:
             time.sleep(ahead)
 
     def _substep(self, h: float, a_sp: float) -> None:
-        cfg = self.cfg
         R, c, v, w = self.R, self.c, self.v, self.w
         r00, r01, r02 = R[0]
         r10, r11, r12 = R[1]
@@ -322,22 +342,10 @@ class Plant:
         cx, cy, cz = c
         vx, vy, vz = v
         wx, wy, wz = w
-        patm, ps = self.patm, self.ps
-        A1, A2 = self.A1, self.A2
-        A1e, A2e = A1 * 1e-3, A2 * 1e-3  # kPa·mm² -> N
-        fc, fv, vs = cfg.coulomb_n, cfg.viscous_n_s_per_mm, cfg.friction_velocity_mm_s
-        fs, vst = cfg.stribeck_n, cfg.stribeck_velocity_mm_s
-        kst, cst = cfg.end_stop_n_per_mm, cfg.end_stop_n_s_per_mm
-        stroke, L0 = self.stroke, self.L0
-        gain, n = self.gain, self.n
-        V10, V20 = self.V1_0, self.V2_0
-        orf = self.orifice
-        b, r_lam, slope = orf.b, orf.r_lam, orf.slope_lam
-        servo = self.servo
-        kC, kL = self.kC, self.kL
+        (patm, ps, A1, A2, A1e, A2e, fc, fv, inv_vs, fs, vst, kst, cst, stroke, L0, gain, n, V10, V20,
+         b, r_lam, slope, servo, kC, kL, kR, rod_set, iband) = self._consts
         u, sp, pilot = self.u, self.spool, self.pilot
-        p1, p2, legF, ell_out = self.p1, self.p2, self.legF, self.ell
-        inv_vs = 1.0 / vs
+        p1, p2, ell_out = self.p1, self.p2, self.ell
         V1p, V2p = self._V1p, self._V2p
 
         # finger contact from the current state (force of the finger on the model at the contact)
@@ -360,12 +368,14 @@ class Plant:
             ry = r10 * qx + r11 * qy + r12 * qz
             rz = r20 * qx + r21 * qy + r22 * qz
             dx, dy, dz = cx + rx - bx, cy + ry - by, cz + rz - bz
-            L = math.sqrt(dx * dx + dy * dy + dz * dz)
+            L = _sqrt(dx * dx + dy * dy + dz * dz)
             iL = 1.0 / L
             ux, uy, uz = dx * iL, dy * iL, dz * iL
             ell = L - L0
             ell_out[i] = ell
-            ld = ux * (vx + wy * rz - wz * ry) + uy * (vy + wz * rx - wx * rz) + uz * (vz + wx * ry - wy * rx)
+            # J row of this leg about the centre of mass: [u, r × u]; ℓ̇ = u·v + (r × u)·ω
+            mx, my, mz = ry * uz - rz * uy, rz * ux - rx * uz, rx * uy - ry * ux
+            ld = ux * vx + uy * vy + uz * vz + mx * wx + my * wy + mz * wz
 
             # chambers: polytropic dp/dt = nRT/V·ṁ − n·p/V·dV/dt, split: the volume term exactly
             # (p·Vⁿ is constant while no air flows, so closed chambers are conservative springs of
@@ -388,10 +398,32 @@ class Plant:
                     m1, dm1 = chamber_flow(kL, kL - kC * s, ps, a, patm, b, r_lam, slope)
                     m2, dm2 = chamber_flow(kL - kC * s, kL, ps, q, patm, b, r_lam, slope)
             else:
+                # regulators: opening s = clip((set − p)/band, −1, 1) of conductance C_reg, from
+                # supply (s > 0) or to exhaust (s < 0); the rod side at its constant set-point
                 pr = pilot[i] + (u[i] - pilot[i]) * a_sp
                 pilot[i] = pr
-                m1, dm1 = self._regulator(pr, a)
-                m2, dm2 = self._regulator(self.rod_set, q)
+                s = (pr - a) * iband
+                if s >= 1.0:
+                    m1, dm1 = chamber_flow(kR, 0.0, ps, a, patm, b, r_lam, slope)
+                elif s <= -1.0:
+                    m1, dm1 = chamber_flow(0.0, kR, ps, a, patm, b, r_lam, slope)
+                elif s >= 0.0:
+                    m1, dm1 = chamber_flow(kR, 0.0, ps, a, patm, b, r_lam, slope)
+                    m1, dm1 = s * m1, s * dm1 - iband * m1
+                else:
+                    m1, dm1 = chamber_flow(0.0, kR, ps, a, patm, b, r_lam, slope)
+                    m1, dm1 = -s * m1, -s * dm1 + iband * m1
+                s = (rod_set - q) * iband
+                if s >= 1.0:
+                    m2, dm2 = chamber_flow(kR, 0.0, ps, q, patm, b, r_lam, slope)
+                elif s <= -1.0:
+                    m2, dm2 = chamber_flow(0.0, kR, ps, q, patm, b, r_lam, slope)
+                elif s >= 0.0:
+                    m2, dm2 = chamber_flow(kR, 0.0, ps, q, patm, b, r_lam, slope)
+                    m2, dm2 = s * m2, s * dm2 - iband * m2
+                else:
+                    m2, dm2 = chamber_flow(0.0, kR, ps, q, patm, b, r_lam, slope)
+                    m2, dm2 = -s * m2, -s * dm2 + iband * m2
             g1 = gain / V1
             g2 = gain / V2
             j1 = g1 * dm1
@@ -403,9 +435,8 @@ class Plant:
                 # linearization cannot see a saturated main stage closing within the step)
                 if (a - pr) * (a_new - pr) < 0.0:
                     a_new = pr
-                rs = self.rod_set
-                if (q - rs) * (q_new - rs) < 0.0:
-                    q_new = rs
+                if (q - rod_set) * (q_new - rod_set) < 0.0:
+                    q_new = rod_set
             a, q = a_new, q_new
             if a < 1.0:
                 a = 1.0
@@ -415,11 +446,7 @@ class Plant:
 
             # link force from the new pressures, friction, end stops
             F = (a - patm) * A1e - (q - patm) * A2e
-            legF[i] = F
-            th = math.tanh(ld * inv_vs)
-            F -= fc * th + fv * ld
-            if fs > 0.0:
-                F -= fs * math.exp(-(ld / vst) ** 2) * th
+            F -= friction_n(ld, fc, fv, fs, vst, inv_vs)
             if ell < 0.0:
                 st = -kst * ell - cst * ld
                 if st > 0.0:
@@ -431,9 +458,9 @@ class Plant:
             Fx += F * ux
             Fy += F * uy
             Fz += F * uz
-            Tx += F * (ry * uz - rz * uy)
-            Ty += F * (rz * ux - rx * uz)
-            Tz += F * (rx * uy - ry * ux)
+            Tx += F * mx
+            Ty += F * my
+            Tz += F * mz
 
         # rigid body, symplectic Euler: velocities, then positions (1000: N/kg -> mm/s²)
         g = self.grav
@@ -490,25 +517,6 @@ class Plant:
         self._steps += 1
         if self._steps % 2000 == 0:
             self._orthonormalize()
-
-    def _regulator(self, set_abs: float, p: float) -> tuple[float, float]:
-        """Mass flow into a chamber from a proportional regulator at set-point set_abs (kPa abs) and
-        its derivative: main stage opening s = clip((set − p)/band, −1, 1), ISO 6358 flow from
-        supply (s > 0) or to exhaust (s < 0) through conductance |s|·C_reg."""
-        band = self.cfg.regulator_band_kpa
-        s = (set_abs - p) / band
-        ds = -1.0 / band
-        if s >= 1.0:
-            s, ds = 1.0, 0.0
-        elif s <= -1.0:
-            s, ds = -1.0, 0.0
-        o = self.orifice
-        if s >= 0.0:
-            m, dm = chamber_flow(self.kR, 0.0, self.ps, p, self.patm, o.b, o.r_lam, o.slope_lam)
-        else:
-            m, dm = chamber_flow(0.0, self.kR, self.ps, p, self.patm, o.b, o.r_lam, o.slope_lam)
-            m, dm = -m, -dm  # outflow magnitude; s < 0 restores the sign
-        return s * m, s * dm + ds * m
 
     def _contact(self, h: float) -> tuple[float, float, float]:
         """Pad–model contact: penalty along the normal + stick/slip friction. Returns the force ON
@@ -613,26 +621,29 @@ class Plant:
             return cached[1]
         o = self.origin()
         phi, theta, psi = matrix_rpy(self.R)
-        R, w = self.R, self.w
-        rc = [o[k] - self.c[k] for k in range(3)]
-        vo = [self.v[0] + w[1] * rc[2] - w[2] * rc[1], self.v[1] + w[2] * rc[0] - w[0] * rc[2],
-              self.v[2] + w[0] * rc[1] - w[1] * rc[0]]
-        del R
-        ell_list = self._current_ell()
-        p1, p2 = (np.array(x) for x in self._pressures_now(ell_list))
-        ell = np.array(ell_list)
+        w, v, c = self.w, self.v, self.c
+        rx, ry, rz = o[0] - c[0], o[1] - c[1], o[2] - c[2]
+        ell = self._current_ell()
+        p1, p2 = self._pressures_now(ell)
+        patm = self.patm
+        # one array, fields are views of it (one allocation instead of eleven)
+        a = np.array([*o, phi, theta, psi,
+                      v[0] + w[1] * rz - w[2] * ry, v[1] + w[2] * rx - w[0] * rz, v[2] + w[0] * ry - w[1] * rx,
+                      *w, *ell, *p1, *p2, *self.contact_f, *self.finger.x])
+        gauge = a[18:30] - patm
+        p1g, p2g = gauge[:6], gauge[6:]
         truth = Truth(
             t_s=self.t,
-            pose=np.array([o[0], o[1], o[2], phi, theta, psi]),
-            velocity=np.array(vo + list(w)),
+            pose=a[0:6],
+            velocity=a[6:12],
             contact_point=None if self.contact_p is None else np.array(self.contact_p),
-            contact_force=np.array(self.contact_f),
-            link_mm=ell,
-            leg_lengths=ell + self.L0,
-            link_force_n=(p1 - self.patm) * self.A1 * 1e-3 - (p2 - self.patm) * self.A2 * 1e-3,
-            p1_kpa=p1 - self.patm,
-            p2_kpa=p2 - self.patm,
-            finger_mm=np.array(self.finger.x),
+            contact_force=a[30:33],
+            link_mm=a[12:18],
+            leg_lengths=a[12:18] + self.L0,
+            link_force_n=p1g * (self.A1 * 1e-3) - p2g * (self.A2 * 1e-3),
+            p1_kpa=p1g,
+            p2_kpa=p2g,
+            finger_mm=a[33:36],
         )
         self._truth_cache = (self._steps, truth)
         return truth

@@ -1,4 +1,4 @@
-"""Pneumatics: ISO 6358 orifice flow, polytropic chambers, the two valve models.
+"""Pneumatics: ISO 6358 orifice flow, polytropic chambers, the two valve models; cylinder friction.
 
 Scalar float functions (6 cylinders are faster in plain floats than in numpy). Pressures here are
 ABSOLUTE kPa, volumes mm³, mass flow kg/s, time s.
@@ -66,22 +66,6 @@ class Orifice:
         return -k * p_b * ph, -k * dph, -k * (ph - r * dph)
 
 
-def implicit_pressure_step(p: float, rate: float, d_rate_dp: float, h: float) -> float:
-    """One linearly implicit Euler step of dp/dt = rate(p): p + h·rate / (1 − h·∂rate/∂p).
-
-    Only the stabilising (negative) part of the derivative is used, so the step is A-stable for the
-    stiff laminar and choked-exhaust regimes and plain explicit Euler otherwise.
-    """
-    if d_rate_dp < 0.0:
-        return p + h * rate / (1.0 - h * d_rate_dp)
-    return p + h * rate
-
-
-def air_spring_stiffness_n_per_mm(n: float, p_abs_kpa: float, area_mm2: float, volume_mm3: float) -> float:
-    """Stiffness of a closed chamber n·p·A²/V, N/mm (kPa·mm⁴/mm³ = 1e-3 N/mm)."""
-    return n * p_abs_kpa * area_mm2 * area_mm2 / volume_mm3 * 1e-3
-
-
 def chamber_flow(k_in: float, k_out: float, p_sup: float, p: float, p_exh: float,
                  b: float, r_lam: float, slope_lam: float) -> tuple[float, float]:
     """Net mass flow into a chamber at p through an inlet edge from p_sup and an outlet edge to
@@ -146,3 +130,15 @@ def chamber_flow(k_in: float, k_out: float, p_sup: float, p: float, p_exh: float
                 m += k_out * p_exh * s
                 dm -= k_out * x / ((1.0 - b) * s)
     return m, dm
+
+
+def friction_n(v_mm_s: float, coulomb_n: float, viscous_n_s_per_mm: float, stribeck_n: float,
+               stribeck_velocity_mm_s: float, inv_reg_mm_s: float) -> float:
+    """Cylinder friction force (N) opposing piston velocity v: Coulomb regularized by tanh(v/v_reg)
+    (1/v_reg given), plus viscous, plus an optional Stribeck excess fs·exp(−(v/v_s)²)."""
+    th = math.tanh(v_mm_s * inv_reg_mm_s)
+    f = coulomb_n * th + viscous_n_s_per_mm * v_mm_s
+    if stribeck_n > 0.0:
+        x = v_mm_s / stribeck_velocity_mm_s
+        f += stribeck_n * math.exp(-x * x) * th
+    return f

@@ -52,8 +52,9 @@ class Sphere:
 class HeightField:
     """Upper envelope z = f(x, y) of a mesh, sampled on a regular grid and interpolated bilinearly.
 
-    Good for models seen from above (the breast, shells); the distance is the vertical gap times
-    the normal's z component, exact for a plane and close for the small penetrations of a pad.
+    Good for models seen from above (the breast, shells). Near the surface, ``query`` refines the
+    foot point by fixed-point iteration (the normal at the foot passes through the query point),
+    so a pad centre several mm off a curved, sloped surface still gets its true contact point.
     """
 
     def __init__(self, heights_mm: np.ndarray, x0_mm: float, y0_mm: float, cell_mm: float, mesh=None):
@@ -64,6 +65,9 @@ class HeightField:
         self._z = [float(v) for v in heights_mm.ravel()]  # NaN = no surface
         self.heights_mm = heights_mm
         self.mesh = mesh
+        self.refine_within_mm = 20.0
+        """Points closer than this to the surface get their foot point refined."""
+        self.refine_iterations = 3
 
     @classmethod
     def from_mesh(cls, mesh, cell_mm: float = 0.5) -> HeightField:
@@ -110,7 +114,20 @@ class HeightField:
         inv = 1.0 / math.sqrt(1.0 + gx * gx + gy * gy)
         nx, ny, nz = -gx * inv, -gy * inv, inv
         d = (z - zh) * nz
-        return d, nx, ny, nz, x - d * nx, y - d * ny, z - d * nz
+        cx, cy, cz = x - d * nx, y - d * ny, z - d * nz
+        if d < self.refine_within_mm:
+            # near the surface (a pad touching it): move to the foot point, where the normal
+            # passes through (x, y, z); the first guess uses the normal straight below the point
+            for _ in range(self.refine_iterations):
+                hz = self._height(cx, cy)
+                if hz is None:
+                    break
+                zh, gx, gy = hz
+                inv = 1.0 / math.sqrt(1.0 + gx * gx + gy * gy)
+                nx, ny, nz = -gx * inv, -gy * inv, inv
+                d = (x - cx) * nx + (y - cy) * ny + (z - zh) * nz
+                cx, cy, cz = x - d * nx, y - d * ny, z - d * nz
+        return d, nx, ny, nz, cx, cy, cz
 
     def project(self, x: float, y: float):
         hz = self._height(x, y)

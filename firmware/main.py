@@ -1,0 +1,37 @@
+# Board entry point (copied to the board's flash as main.py): picks the stm32 port, builds the
+# board and starts the tick timer. Per-board settings live in an optional `board_config.py`
+# next to it (NODE, TICK_HZ, TELEMETRY_EVERY, FD, VALVE_TYPE, SECRET_KEY).
+
+import gc
+
+from palp_fw import FIRMWARE_VERSION_STR
+from palp_fw.board import Board
+from palp_fw.ports.stm32 import Stm32Port
+
+NODE = 1
+TICK_HZ = 1000
+TELEMETRY_EVERY = 1
+FD = True
+VALVE_TYPE = 0   # 0 servo valve on both chambers, 1 head-side pressure regulator
+SECRET_KEY = None
+
+try:
+    from board_config import *  # noqa: F401,F403  (the board's own settings)
+except ImportError:
+    pass
+
+
+def start():
+    port = Stm32Port(fd=FD)
+    board = Board(port, node=NODE, tick_hz=TICK_HZ, telemetry_every=TELEMETRY_EVERY, fd=port.fd,
+                  secret_key=SECRET_KEY)
+    if VALVE_TYPE:
+        board.set_param("valve_type", float(VALVE_TYPE))
+    gc.collect()
+    # the banner `palp-host flash` waits for on the REPL
+    print("palp firmware %s node %d %s %d Hz" % (FIRMWARE_VERSION_STR, NODE, "fd" if port.fd else "classic", TICK_HZ))
+    port.start_timer(TICK_HZ, board.tick)
+    return board, port
+
+
+board, port = start()

@@ -1,0 +1,426 @@
+# The board's CAN side: real-time set-points in, telemetry out (FD: one frame each way; classic:
+# per-link frames), and the control plane (MAVLink 2 packets segmented with a tail byte):
+# heartbeat, version, parameters, commands with acks, fault reports, signing.
+# protocol/README.md is the wire spec; palp_fw.codec (generated) and palp_fw.mavlink do the bytes.
+#
+# The real-time path and the heartbeat allocate nothing. Control-plane requests (parameter
+# names, floats, signatures) allocate a little; they are rare and never in steady state.
+
+from array import array
+
+from palp_fw import FIRMWARE_VERSION, codec, mavlink
+from palp_fw import safety as sf
+from palp_fw.compat import clamp, const
+from palp_fw.control import MODE_FORCE, MODE_POSITION
+
+_MAX_RX_PER_TICK = const(24)
+_FORCE_OFFSET = const(32768)
+_N_CLASSIC_SP = const(6)
+
+BOARD_NAME = b"palp"
+
+FAULT_TEXT = (
+    b"",
+    b"watchdog: no valid set-point in time",
+    b"chamber pressure above p_max_kpa",
+    b"link left its soft position limits",
+    b"sensor implausible: ADC rail/enc jump",
+    b"supply pressure lost (chamber not filling)",
+    b"tick overrun",
+    b"CAN error",
+    b"calibration failed",
+    b"internal error",
+)
+_NO_TEXT = b""
+
+
+class Comms:
+    def __init__(self, board, secret_key=None):
+        self.board = board
+        self.port = board.port
+        self.node = board.node
+        self.fd = board.fd
+        self.rx = bytearray(64)
+        self.tx = bytearray(64)
+        self.vals = [0] * 40                     # unpack target, large enough for any message
+        self.t_link = array("i", [0] * 6)
+        self.t_p1 = array("i", [0] * 6)
+        self.t_p2 = array("i", [0] * 6)
+        self.t_wrench = array("i", [0] * 6)
+        self.wrench3 = array("i", [0] * 3)
+        self.fault = array("i", [0] * 3)
+        # classic set-point assembly: six SETPOINT_LINK frames with one seq make one set-point
+        self.c_seq = -1
+        self.c_mode = 0
+        self.c_have = 0                          # bitmask of links received for c_seq
+        self.c_ref = array("i", [0] * 6)
+        self.c_vel = array("i", [0] * 6)
+        self.c_ff = array("i", [0] * 6)
+        self.c_seq16 = 0
+        self.c_partial = 0
+        # ids
+        self.id_sp6 = codec.make_id(codec.CLASS_SETPOINT, codec.MSG_ID_SETPOINT6, self.node)
+        self.id_spl = codec.make_id(codec.CLASS_SETPOINT, codec.MSG_ID_SETPOINT_LINK, self.node)
+        self.id_t6 = codec.make_id(codec.CLASS_TELEMETRY, codec.MSG_ID_TELEMETRY6, self.node)
+        self.id_tl = codec.make_id(codec.CLASS_TELEMETRY, codec.MSG_ID_TELEMETRY_LINK, self.node)
+        self.id_bs = codec.make_id(codec.CLASS_TELEMETRY, codec.MSG_ID_BOARD_STATUS, self.node)
+        self.id_wh = codec.make_id(codec.CLASS_TELEMETRY, codec.MSG_ID_WRENCH_HALF, self.node)
+        self.id_down = codec.make_id(codec.CLASS_CTRL_DOWN, codec.CTRL_MSG_TYPE, self.node)
+        self.id_up = codec.make_id(codec.CLASS_CTRL_UP, codec.CTRL_MSG_TYPE, self.node)
+        # control plane
+        self.packer = mavlink.Packer(self.node, 1)
+        self.parser = mavlink.Parser(None)
+        self.reasm = mavlink.Reassembler(self.fd)
+        self.seg = mavlink.Segmenter(self.fd)
+        self.frame = bytearray(64)
+        self.list_next = -1                      # PARAM_REQUEST(-2): next index to send, one per tick
+        self.version_due = True                  # PALP_VERSION at boot
+        self.ft_offset = array("i", [0] * 6)
+        if secret_key is not None:
+            self.parser.set_key(bytes(secret_key))
+
+    def signing_active(self):
+        return self.parser.key is not None
+
+    def signing_rejects(self):
+        return self.parser.n_unsigned + self.parser.n_bad_signature
+
+    # ================================================================== receive
+    def poll(self):
+        port = self.port
+        rx = self.rx
+        for _ in range(_MAX_RX_PER_TICK):
+            r = port.can_recv(rx)
+            if r is None:
+                break
+            can_id = r[0]
+            n = r[1]
+            if can_id == self.id_sp6:
+                self._rx_setpoint6(n)
+            elif can_id == self.id_spl:
+                self._rx_setpoint_link(n)
+            elif can_id == self.id_down:
+                self._rx_ctrl(n)
+            elif codec.id_node(can_id) == self.node and codec.id_class(can_id) in (1, 5):
+                self.board.rx_errors += 1        # addressed to us, but no such message
+        # the rest of a parameter list, one per tick so the TX queue never overflows
+        if self.list_next >= 0:
+            i = self.list_next
+            self._send_param(i, codec.PALP_RESULT_ACCEPTED)
+            i += 1
+            self.list_next = i if i < self.board.params_count() else -1
+        if self.version_due:
+            self.version_due = False
+            self.send_version()
+
+    def _reject_sp(self):
+        b = self.board
+        b.rx_errors += 1
+        b.sp_rejected += 1
+        b.status_extra |= sf.ST_SETPOINT_REJECTED
+
+    def _rx_setpoint6(self, n):
+        v = self.vals
+        if codec.unpack_setpoint6(self.rx, n, v) < 0:
+            self._reject_sp()
+            return
+        for k in range(codec.SETPOINT6_LEN, n):  # FD padding must be zero
+            if self.rx[k] != 0:
+                self._reject_sp()
+                return
+        mode = v[codec.SETPOINT6_MODE]
+        if mode > MODE_POSITION:
+            self._reject_sp()
+            return
+        b = self.board
+        force = mode == MODE_FORCE
+        for i in range(6):
+            r = v[codec.SETPOINT6_REF + i]
+            b.sp_ref[i] = (r - _FORCE_OFFSET) if force else r
+            b.sp_vel[i] = v[codec.SETPOINT6_VEL + i] * 10
+            b.sp_ff[i] = v[codec.SETPOINT6_FORCE_FF + i]
+        flags = v[codec.SETPOINT6_FLAGS]
+        if flags & codec.PALP_SP_FLAG_RESYNC:
+            b.have_sp = False                    # no gap check against the previous seq
+        b.stage_setpoint(v[codec.SETPOINT6_SEQ], mode, flags & codec.PALP_SP_FLAG_CLAMPED)
+
+    def _rx_setpoint_link(self, n):
+        v = self.vals
+        if n != 8 or codec.unpack_setpoint_link(self.rx, n, v) < 0:
+            self._reject_sp()
+            return
+        lm = v[codec.SETPOINT_LINK_LINK_MODE]
+        link = lm & 15
+        mode = lm >> 4
+        if link > 5 or mode > MODE_POSITION:
+            self._reject_sp()
+            return
+        seq8 = v[codec.SETPOINT_LINK_SEQ]
+        if seq8 != self.c_seq or mode != self.c_mode:
+            if self.c_have != 0:
+                self.c_partial += 1              # the previous set-point never completed
+                self.board.sp_missing += 1
+                self.board.status_extra |= sf.ST_SETPOINT_MISSING
+            self.c_seq = seq8
+            self.c_mode = mode
+            self.c_have = 0
+        r = v[codec.SETPOINT_LINK_REF]
+        self.c_ref[link] = (r - _FORCE_OFFSET) if mode == MODE_FORCE else r
+        self.c_vel[link] = v[codec.SETPOINT_LINK_VEL] * 10
+        self.c_ff[link] = v[codec.SETPOINT_LINK_FORCE_FF]
+        self.c_have |= 1 << link
+        if self.c_have == 0x3F:
+            b = self.board
+            for i in range(6):
+                b.sp_ref[i] = self.c_ref[i]
+                b.sp_vel[i] = self.c_vel[i]
+                b.sp_ff[i] = self.c_ff[i]
+            # widen the 8-bit seq against the last one seen
+            last = b.sp_seq if b.sp_staged else b.applied_seq
+            seq16 = (last & 0xFF00) | seq8
+            if seq16 < last - 128:
+                seq16 += 256
+            elif seq16 > last + 128:
+                seq16 -= 256
+            self.c_have = 0
+            self.c_seq = -1
+            b.stage_setpoint(seq16 & 0xFFFF, mode, 0)
+
+    # ------------------------------------------------------------------ control plane
+    def _rx_ctrl(self, n):
+        total = self.reasm.feed(self.rx, n, self.board.uptime_ms)
+        if total == 0:
+            return
+        if total < 0:
+            self.board.rx_errors += 1
+            return
+        pkt = self.reasm.buf
+        msgid = self.parser.parse(pkt, total)
+        if msgid < 0:
+            self.board.rx_errors += 1
+            return
+        off = self.parser.payload_off
+        plen = self.parser.plen
+        v = self.vals
+        if msgid == codec.MSG_ID_PALP_COMMAND:
+            if codec.unpack_palp_command(pkt, plen, v, off) < 0:
+                self.board.rx_errors += 1
+                return
+            cmd = v[4]
+            req = v[5]
+            verdict = self.parser.accept(pkt, total, mavlink.requires_signature(msgid, cmd))
+            if verdict != codec.PALP_RESULT_ACCEPTED:
+                self.send_ack(cmd, verdict, req, 0)
+                return
+            self._command(cmd, req, v[0])
+        elif msgid == codec.MSG_ID_PALP_PARAM_REQUEST:
+            if codec.unpack_palp_param_request(pkt, plen, v, off) < 0:
+                self.board.rx_errors += 1
+                return
+            idx = v[0]
+            if idx == -2:
+                self.list_next = 0
+            elif idx == -1:
+                i = self.board.params.index(_name(v[1]))
+                self._send_param(i, codec.PALP_RESULT_ACCEPTED if i >= 0 else codec.PALP_RESULT_UNKNOWN)
+            else:
+                ok = idx < self.board.params_count()
+                self._send_param(idx if ok else -1, codec.PALP_RESULT_ACCEPTED if ok else codec.PALP_RESULT_UNKNOWN)
+        elif msgid == codec.MSG_ID_PALP_PARAM_SET:
+            if codec.unpack_palp_param_set(pkt, plen, v, off) < 0:
+                self.board.rx_errors += 1
+                return
+            name = _name(v[1])
+            i = self.board.params.index(name)
+            verdict = self.parser.accept(pkt, total, True)
+            if verdict != codec.PALP_RESULT_ACCEPTED:
+                self._send_param(i, verdict)
+                return
+            if i < 0:
+                self._send_param(-1, codec.PALP_RESULT_UNKNOWN, name)
+                return
+            r = self.board.set_param(name, v[0])
+            self._send_param(i, codec.PALP_RESULT_ACCEPTED if r == 0 else codec.PALP_RESULT_BAD_VALUE)
+        elif msgid == codec.MSG_ID_PALP_SETUP_SIGNING:
+            if codec.unpack_palp_setup_signing(pkt, plen, v, off) < 0:
+                self.board.rx_errors += 1
+                return
+            key = bytes(v[1:33])
+            if self.parser.key is not None:
+                verdict = self.parser.accept(pkt, total, True)
+                if verdict != codec.PALP_RESULT_ACCEPTED:
+                    self.send_ack(codec.PALP_CMD_SETUP_SIGNING, verdict, 0, 0)
+                    return
+            elif key == bytes(32):
+                # removing a key that does not exist: nothing to do
+                self.send_ack(codec.PALP_CMD_SETUP_SIGNING, codec.PALP_RESULT_ACCEPTED, 0, 0)
+                return
+            if key == bytes(32):
+                self.parser.set_key(None)
+            else:
+                floor = v[0]
+                self.parser.set_key(key, floor)
+            self.send_ack(codec.PALP_CMD_SETUP_SIGNING, codec.PALP_RESULT_ACCEPTED, 0, 0)
+        else:
+            # a board->host message sent to the board, or one it does not take
+            self.board.rx_errors += 1
+
+    def _command(self, cmd, req, param1):
+        b = self.board
+        ok = codec.PALP_RESULT_ACCEPTED
+        if cmd == codec.PALP_CMD_ARM:
+            blocked = b.arm()
+            if blocked:
+                self.send_ack(cmd, codec.PALP_RESULT_FAULT_ACTIVE, req, b.safety.first_code)
+            else:
+                self.send_ack(cmd, ok, req, 0)
+        elif cmd == codec.PALP_CMD_DISARM:
+            b.disarm()
+            self.send_ack(cmd, ok, req, 0)
+        elif cmd == codec.PALP_CMD_CLEAR_FAULT:
+            b.clear_fault()
+            self.send_ack(cmd, ok, req, 0)
+        elif cmd == codec.PALP_CMD_SET_MODE:
+            m = int(param1)
+            if m < 0 or m > MODE_POSITION:
+                self.send_ack(cmd, codec.PALP_RESULT_BAD_VALUE, req, m)
+            elif not b.armed:
+                self.send_ack(cmd, codec.PALP_RESULT_REFUSED, req, b.status())
+            else:
+                b.set_mode(m)
+                self.send_ack(cmd, ok, req, 0)
+        elif cmd == codec.PALP_CMD_REQUEST_VERSION:
+            self.send_version()
+            self.send_ack(cmd, ok, req, 0)
+        elif cmd == codec.PALP_CMD_PING:
+            self.send_ack(cmd, ok, req, 0)
+        elif cmd == codec.PALP_CMD_TARE:
+            # F/T sensor zero: the current reading becomes the offset (platform unloaded)
+            if not b.ft_present:
+                self.send_ack(cmd, codec.PALP_RESULT_REFUSED, req, 0)
+            else:
+                self.send_ack(cmd, codec.PALP_RESULT_IN_PROGRESS, req, 0)
+                for i in range(6):
+                    self.ft_offset[i] = b.ft[i]
+                self.send_ack(cmd, ok, req, 0)
+        elif cmd == codec.PALP_CMD_REBOOT or cmd == codec.PALP_CMD_SAVE_PARAMS or cmd == codec.PALP_CMD_CALIBRATE:
+            # needs the port (machine.reset, flash storage) or a calibration procedure; a port
+            # that has none refuses. PLACEHOLDER: CALIBRATE has no procedure yet.
+            fn = None
+            if cmd == codec.PALP_CMD_REBOOT:
+                fn = getattr(self.port, "reboot", None)
+            elif cmd == codec.PALP_CMD_SAVE_PARAMS:
+                fn = getattr(self.port, "save_params", None)
+            if fn is None:
+                self.send_ack(cmd, codec.PALP_RESULT_REFUSED, req, 0)
+            else:
+                self.send_ack(cmd, ok, req, 0)
+                fn(b.params)
+        else:
+            self.send_ack(cmd, codec.PALP_RESULT_UNKNOWN, req, 0)
+
+    # ================================================================== transmit
+    def _send_packet(self, msgid, plen):
+        n = self.packer.finish(msgid, plen)
+        if n < 0:
+            return False
+        seg = self.seg
+        seg.start(self.packer.buf, n)
+        f = self.frame
+        while True:
+            k = seg.next(f)
+            if k == 0:
+                return True
+            if not self.port.can_send(self.id_up, f, k, self.fd):
+                self.board.tx_fail += 1
+                seg.start(self.packer.buf, 0)   # abandon: the host's reassembler times out
+                return False
+
+    def send_heartbeat(self):
+        b = self.board
+        off = self.packer.payload_off
+        plen = codec.pack_palp_heartbeat(
+            self.packer.buf, off, b.uptime_ms & 0x3FFFFFFF, b.status(), b.sp_late & 0xFFFF,
+            self.signing_rejects() & 0xFFFF, b.rx_errors & 0xFFFF, b.state, b.mode,
+        )
+        self._send_packet(codec.MSG_ID_PALP_HEARTBEAT, plen)
+
+    def send_version(self):
+        caps = (1 if self.fd else 0) | (2 if self.board.ft_present else 0) | (4 if self.signing_active() else 0)
+        name = getattr(self.port, "board_name", BOARD_NAME)
+        plen = codec.pack_palp_version(
+            self.packer.buf, self.packer.payload_off, codec.SCHEMA_HASH, FIRMWARE_VERSION,
+            codec.PROTOCOL_VERSION, self.node, caps, name,
+        )
+        self._send_packet(codec.MSG_ID_PALP_VERSION, plen)
+
+    def send_ack(self, cmd, result, req, result_param):
+        plen = codec.pack_palp_command_ack(self.packer.buf, self.packer.payload_off, result_param, cmd, result, req)
+        self._send_packet(codec.MSG_ID_PALP_COMMAND_ACK, plen)
+
+    def _send_param(self, i, result, name=None):
+        p = self.board.params
+        count = p.count()
+        if i < 0 or i >= count:
+            nm = (name or "").encode() if not isinstance(name, bytes) else name
+            plen = codec.pack_palp_param_value(self.packer.buf, self.packer.payload_off, 0.0, count, 65535,
+                                               nm, codec.PALP_PARAM_TYPE_REAL32, result)
+        else:
+            plen = codec.pack_palp_param_value(self.packer.buf, self.packer.payload_off, p.values[i], count, i,
+                                               p.names[i].encode(), codec.PALP_PARAM_TYPE_REAL32, result)
+        self._send_packet(codec.MSG_ID_PALP_PARAM_VALUE, plen)
+
+    def send_fault_reports(self):
+        saf = self.board.safety
+        f = self.fault
+        while saf.pop_report(f):
+            code = f[0]
+            text = FAULT_TEXT[code] if 0 <= code < len(FAULT_TEXT) else _NO_TEXT
+            plen = codec.pack_palp_fault(self.packer.buf, self.packer.payload_off, f[2], code, f[1], text)
+            self._send_packet(codec.MSG_ID_PALP_FAULT, plen)
+
+    def send_telemetry(self):
+        b = self.board
+        ctl = b.ctl
+        for i in range(6):
+            self.t_link[i] = clamp(ctl.pos_um[i], 0, 65535)
+            self.t_p1[i] = clamp(ctl.p1[i], 0, 65535)
+            self.t_p2[i] = clamp(ctl.p2[i], 0, 65535)
+            self.t_wrench[i] = clamp(b.ft[i] - self.ft_offset[i], -32768, 32767) if b.ft_present else 0
+        status = b.status()
+        seq = b.tlm_seq
+        t_us = b.t_us & 0x3FFFFFFF
+        mode = b.mode
+        tx = self.tx
+        port = self.port
+        if self.fd:
+            n = codec.pack_telemetry6(tx, 0, t_us, seq, b.applied_seq, status, self.t_link, self.t_p1,
+                                      self.t_p2, mode, self.t_wrench)
+            if not port.can_send(self.id_t6, tx, codec.fd_len(n), True):
+                b.tx_fail += 1
+            return
+        for i in range(6):
+            n = codec.pack_telemetry_link(tx, 0, self.t_link[i], self.t_p1[i], self.t_p2[i], seq & 0xFF,
+                                          i | (mode << 4))
+            if not port.can_send(self.id_tl, tx, 8, False):
+                b.tx_fail += 1
+        if b.ft_present:
+            for part in range(2):
+                w = self.wrench3
+                for k in range(3):
+                    w[k] = self.t_wrench[part * 3 + k]
+                codec.pack_wrench_half(tx, 0, w, seq & 0xFF, part)
+                if not port.can_send(self.id_wh, tx, 8, False):
+                    b.tx_fail += 1
+        for k in range(8):
+            tx[k] = 0
+        codec.pack_board_status(tx, 0, t_us, status, seq & 0xFF, b.applied_seq & 0xFF)
+        if not port.can_send(self.id_bs, tx, 8, False):
+            b.tx_fail += 1
+
+
+def _name(raw):
+    """A NUL-padded char field from the codec (bytes) as str."""
+    if isinstance(raw, str):
+        return raw
+    return raw.decode()

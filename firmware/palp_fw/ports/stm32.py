@@ -1,0 +1,202 @@
+# The `stm32` port: the firmware HAL on MicroPython's `pyb` module.
+#
+#   CAN      pyb.CAN: FDCAN (G4/H7) at 1 Mbit/s nominal + 5 Mbit/s data with bit-rate switch,
+#            falling back to classic CAN (F4/F7 bxCAN) at 1 Mbit/s; 29-bit ids, accept all,
+#            non-allocating recv(fifo, list).
+#   tick     pyb.Timer at tick_hz; its hard IRQ only schedules the tick (micropython.schedule),
+#            which then runs in thread context. A tick still pending when the next IRQ fires
+#            is an overrun (counted; the board reports it).
+#   ADC      12 pressure channels read in sequence each tick (pyb.ADC.read, 12 bit).
+#   valves   PWM channels (20 kHz, RC-filtered to 0..10 V by the valve amplifier) or the two
+#            on-chip 12-bit DACs, per the pin map.
+#   encoders hardware quadrature counters (pyb.Timer ENC_AB), 16-bit, extended in software.
+#
+# The pin map (PINS) is the reference wiring for a Pyboard v1.1 (STM32F405) in firmware/README.md;
+# edit it for another board. Nothing here allocates in the tick once the port is built.
+
+import micropython
+import pyb
+
+from palp_fw.hal import Port
+
+if hasattr(micropython, "alloc_emergency_exception_buf"):  # absent on some ports
+    micropython.alloc_emergency_exception_buf(100)
+
+# fmt: off
+PINS = {
+    # link:        p1 ADC, p2 ADC, valve output (timer, channel, pin) or ("dac", n), encoder (timer, A, B)
+    "p1":       ("X1", "X2", "X3", "X4", "X5", "X6"),
+    "p2":       ("X7", "X8", "X11", "X12", "Y11", "Y12"),
+    "valve":    ((9, 1, "Y3"), (9, 2, "Y4"), (12, 1, "Y7"), (12, 2, "Y8"), (10, 1, "Y9"), (11, 1, "Y10")),
+    "encoder":  ((1, "X9_AF", "X10_AF"), (2, "X17", "X18"), (3, "Y1", "Y2"),
+                 (4, "X19", "X20"), (5, "X21", "X22"), (8, "Y5", "Y6")),
+    "tick_timer": 6,
+    "can_bus": 1,
+}
+# fmt: on
+
+PWM_HZ = 20000
+CAN_BITRATE = 1000000
+CAN_DATA_BITRATE = 5000000
+
+
+class Stm32Port(Port):
+    name = "stm32"
+    board_name = b"palp-stm32"
+
+    def __init__(self, pins=None, fd=True):
+        pins = pins or PINS
+        self.pins = pins
+        # pressure ADCs
+        self.adc = [pyb.ADC(pyb.Pin(p)) for p in pins["p1"] + pins["p2"]]
+        # valve outputs
+        self.valve_out = []
+        self.valve_kind = []
+        self.valve_period = []
+        for spec in pins["valve"]:
+            if spec[0] == "dac":
+                d = pyb.DAC(spec[1], bits=12)
+                self.valve_out.append(d)
+                self.valve_kind.append(0)
+                self.valve_period.append(4095)
+            else:
+                t = pyb.Timer(spec[0], freq=PWM_HZ)
+                ch = t.channel(spec[1], pyb.Timer.PWM, pin=pyb.Pin(spec[2]))
+                self.valve_out.append(ch)
+                self.valve_kind.append(1)
+                self.valve_period.append(t.period() + 1)
+        # encoders: counters zero at boot = fully retracted (the vented rig rests on its stops)
+        self.enc_timer = []
+        self.enc_last = [0] * 6
+        self.enc_acc = [0] * 6
+        for spec in pins["encoder"]:
+            t = pyb.Timer(spec[0], prescaler=0, period=0xFFFF)
+            t.channel(1, pyb.Timer.ENC_AB, pin=pyb.Pin(spec[1].replace("_AF", "")))
+            t.channel(2, pyb.Timer.ENC_AB, pin=pyb.Pin(spec[2].replace("_AF", "")))
+            t.counter(0)
+            self.enc_timer.append(t)
+        # CAN: FD where the controller has it, else classic
+        self.fd = False
+        self.can = None
+        if fd:
+            try:
+                self.can = pyb.CAN(pins["can_bus"], pyb.CAN.NORMAL, baudrate=CAN_BITRATE,
+                                   brs_baudrate=CAN_DATA_BITRATE, sample_point=80)
+                self.fd = True
+            except (TypeError, ValueError):
+                self.can = None
+        if self.can is None:
+            self.can = pyb.CAN(pins["can_bus"], pyb.CAN.NORMAL, extframe=True, baudrate=CAN_BITRATE,
+                               sample_point=75, auto_restart=True)
+        try:
+            self.can.setfilter(0, pyb.CAN.MASK, 0, (0, 0), extframe=True)   # FDCAN: accept all
+        except (AttributeError, TypeError, ValueError):
+            self.can.setfilter(0, pyb.CAN.MASK32, 0, (0, 0))                # bxCAN: accept all
+        self._rx_data = bytearray(64)
+        self._rx_list = [0, 0, 0, 0, memoryview(self._rx_data)]
+        self._ret = [0, 0]
+        self._vbufs = []
+        self._vviews = []
+        # tick timer
+        self.timer = None
+        self._callback = None
+        self._pending = False
+        self.overruns = 0
+        self._soft = self._soft_tick   # bound once: the IRQ must not allocate
+        self.tx_errors = 0
+
+    # ------------------------------------------------------------------ sensors and valves
+    def read_encoders(self, buf):
+        for i in range(6):
+            c = self.enc_timer[i].counter()
+            d = (c - self.enc_last[i]) & 0xFFFF
+            if d >= 0x8000:
+                d -= 0x10000
+            self.enc_last[i] = c
+            self.enc_acc[i] += d
+            buf[i] = self.enc_acc[i]
+
+    def read_pressures(self, buf):
+        for i in range(12):
+            buf[i] = self.adc[i].read()
+
+    def read_ft(self, buf):
+        return False  # PLACEHOLDER: no F/T sensor driver on this port yet (e.g. ATI Nano17 over SPI/CAN)
+
+    def write_valves(self, buf):
+        for i in range(6):
+            c = buf[i]
+            if self.valve_kind[i] == 0:
+                self.valve_out[i].write(c)
+            else:
+                self.valve_out[i].pulse_width((c * self.valve_period[i]) // 4095)
+
+    # ------------------------------------------------------------------ CAN
+    def _views(self, data):
+        for k in range(len(self._vbufs)):
+            if self._vbufs[k] is data:
+                return self._vviews[k]
+        mv = memoryview(data)  # first use of this buffer: build its length views once
+        views = [mv[:n] for n in range(len(data) + 1)]
+        self._vbufs.append(data)
+        self._vviews.append(views)
+        return views
+
+    def can_send(self, can_id, data, length, fd):
+        v = self._views(data)[length]
+        try:
+            if self.fd:
+                self.can.send(v, can_id, timeout=0, extframe=True, fdf=fd, brs=fd)
+            else:
+                self.can.send(v, can_id, timeout=0, extframe=True)
+        except OSError:  # TX mailboxes full
+            self.tx_errors += 1
+            return False
+        return True
+
+    def can_recv(self, buf):
+        if not self.can.any(0):
+            return None
+        lst = self._rx_list
+        self.can.recv(0, lst, timeout=0)
+        data = lst[4]
+        n = len(data)
+        for k in range(n):
+            buf[k] = data[k]
+        r = self._ret
+        r[0] = lst[0]
+        r[1] = n
+        return r
+
+    # ------------------------------------------------------------------ clock
+    def ticks_us(self):
+        return pyb.micros() & 0x3FFFFFFF
+
+    def _irq(self, timer):
+        if self._pending:
+            self.overruns += 1
+            return
+        self._pending = True
+        try:
+            micropython.schedule(self._soft, 0)
+        except RuntimeError:  # schedule queue full
+            self._pending = False
+            self.overruns += 1
+
+    def _soft_tick(self, _arg):
+        self._callback()
+        self._pending = False
+
+    def start_timer(self, hz, callback):
+        self._callback = callback
+        self.timer = pyb.Timer(self.pins["tick_timer"], freq=hz)
+        self.timer.callback(self._irq)
+
+    def stop_timer(self):
+        if self.timer is not None:
+            self.timer.callback(None)
+        self.write_valves((2048, 2048, 2048, 2048, 2048, 2048))
+
+    def reboot(self, params=None):
+        self.stop_timer()
+        pyb.hard_reset()

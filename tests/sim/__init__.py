@@ -1,0 +1,1 @@
+"""Tests of the plant (palp_sim), the meshes and their generator."""
