@@ -14,6 +14,7 @@ Timings are wall-clock per call on a shared machine: medians are robust, p99 is 
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import math
 import time
@@ -158,6 +159,11 @@ def bench_cycle(quick: bool) -> dict:
     rest.p1_kpa = (0.4 * 1e3 + 150.0 * rig.cylinder.rod_area_mm2) / rig.cylinder.head_area_mm2 * np.ones(6)
     pipe.step(rest, 1e-3)
     pipe.tare()
+    # as a real-time session should: park everything allocated so far out of the cyclic GC's
+    # reach. A full collection walks every tracked object (trimesh, ezdxf, numpy internals, the
+    # telemetry): ~120 ms on this machine, which must never land inside the 1 kHz loop
+    gc.collect()
+    gc.freeze()
     times, step_times, contacts, iters = [], [], 0, []
     for tel in tels:
         t0 = time.perf_counter_ns()
@@ -171,6 +177,7 @@ def bench_cycle(quick: bool) -> dict:
         step_times.append(t1 - t0)
         contacts += c.contact is not None
         iters.append(c.fk_iterations)
+    gc.unfreeze()
     s = _stats_us(times)
     s_step = _stats_us(step_times)
     # the machine is shared: also report the quietest of three consecutive blocks (as timeit's min)

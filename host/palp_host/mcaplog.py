@@ -24,9 +24,10 @@ from mcap.writer import CompressionType, IndexType, Writer
 
 from palp_host import __version__, topics
 
-# Pure-Python work on the writer thread holds the GIL; yielding after each small batch lets the
-# loop thread in within microseconds instead of the interpreter's 5 ms switch interval.
-_BATCH = 64
+# Pure-Python work on the writer thread holds the GIL; yielding after each small batch (~0.3 ms
+# of work) lets the loop thread in quickly instead of after the interpreter's 5 ms switch interval.
+_BATCH = 16
+_POLL_S = 0.005
 _SUMMARY_METADATA = "palp.log"
 
 
@@ -142,6 +143,7 @@ class LogWriter:
         self._t_first: int | None = None
         self._t_last: int | None = None
         self._scene = topics.SceneDeriver(scene_hz) if scene_hz else None
+        self._stop = threading.Event()
         try:
             self._file = self.path.open("wb")
         except OSError as exc:
@@ -246,7 +248,7 @@ class LogWriter:
         """
         if not self._closed:
             self._closed = True
-            self._queue.put(None)
+            self._stop.set()
             self._thread.join(timeout_s)
             if self._thread.is_alive():
                 self._error = self._error or LogError(f"{self.path}: writer thread did not finish in {timeout_s:g} s")
@@ -270,35 +272,21 @@ class LogWriter:
         dirty = False
         try:
             while True:
-                timeout = next_flush - time.monotonic()
-                try:
-                    item = q.get(timeout=timeout) if timeout > 0 else q.get_nowait()
-                except queue.Empty:
-                    item = False
-                stop = False
+                # Poll instead of blocking in q.get(): a consumer woken by every put() would fight
+                # the loop thread for the GIL a thousand times a second.
+                stopping = self._stop.wait(_POLL_S)
                 n = 0
-                while item is not False:
-                    if item is None:
-                        stop = True
+                while True:
+                    try:
+                        item = q.get_nowait()
+                    except queue.Empty:
                         break
                     self._handle(item)
                     dirty = True
                     n += 1
-                    if n >= _BATCH:
-                        break
-                    try:
-                        item = q.get_nowait()
-                    except queue.Empty:
-                        item = False
-                if stop:
-                    # Everything enqueued before close() precedes the sentinel: drain what is left.
-                    while True:
-                        try:
-                            item = q.get_nowait()
-                        except queue.Empty:
-                            break
-                        if item is not None:
-                            self._handle(item)
+                    if n % _BATCH == 0:
+                        time.sleep(0)  # hand the GIL to the loop thread if it is waiting
+                if stopping:
                     break
                 if time.monotonic() >= next_flush:
                     if dirty:
@@ -307,8 +295,6 @@ class LogWriter:
                         self._bytes = self._file.tell()
                         dirty = False
                     next_flush = time.monotonic() + self.flush_interval_s
-                elif n >= _BATCH:
-                    time.sleep(0)
             self._finish()
         except BaseException as exc:  # disk full, closed file...: report it from close()
             self._error = exc

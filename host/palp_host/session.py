@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from palp_host.pipeline import KinematicsError, PipelineError
 from palp_protocol import frames
 from palp_protocol.generated import palpation as mav
 from palp_protocol.transport import ProtocolError
@@ -351,9 +352,10 @@ class Session:
                 else:
                     quiet = 0
                 self._status_line()
-        except SessionError as exc:
+        except (SessionError, PipelineError, KinematicsError) as exc:
+            # Whatever stops the loop, the board is disarmed below and the log closed by the caller.
             error = str(exc)
-            self._event("error", "host", "session", error)
+            self._event("error", "host", type(exc).__name__, error)
         finally:
             if armed:
                 try:

@@ -18,7 +18,7 @@ import pytest
 # the suite runs with --import-mode=importlib: make this folder's helper modules (fw_*.py) importable
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from fw_paths import FIRMWARE, MP_PACKAGE, ROOT, RUNNER  # noqa: E402
+from fw_paths import MP_PACKAGE, ROOT, RUNNER  # noqa: E402
 
 _channels = itertools.count()
 

@@ -10,7 +10,6 @@ The bounds below leave room for the noise seed; they are far inside "no sustaine
 """
 import numpy as np
 import pytest
-
 from fw_closedloop import Rig, force_step_blocked, position_step, settling_time_s
 
 VALVES = ["servo", "regulator"]

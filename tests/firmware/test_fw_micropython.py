@@ -6,7 +6,6 @@ import subprocess
 import sys
 
 import pytest
-
 from fw_paths import FIRMWARE, ROOT, firmware_files
 
 pytestmark = pytest.mark.micropython

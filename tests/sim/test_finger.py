@@ -184,4 +184,5 @@ def test_press_on_the_breast_lattice_touches_the_lattice_point(rig, xy):
         if t.contact_point is not None and np.linalg.norm(t.contact_force) > 0.9:
             cps.append(t.contact_point)
     assert cps
-    assert np.linalg.norm(np.array(cps) - target, axis=1).max() < 0.15  # mm; the mesh's faceting
+    err = np.linalg.norm(np.array(cps) - target, axis=1).max()
+    assert err < 0.05  # mm (measured 0.002-0.017: height-field sampling of the faceted mesh)

@@ -6,6 +6,8 @@ import math
 import numpy as np
 import palp_sim
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from palp_sim.config import FingerConfig, FingerSegment
 from palp_sim.geometry import rpy_matrix
 
@@ -271,3 +273,20 @@ def test_finger_load_compresses_the_air_springs_as_jt_k_j_predicts(rig):
     expect = np.linalg.solve(J.T @ np.diag(k) @ J, np.concatenate([t.contact_force, [0.0, 0.0, 0.0]]))
     assert abs(t.pose[2] - expect[2]) < 0.03 * abs(expect[2])  # ≈ −0.43 mm
     assert np.allclose(t.link_mm - t0.link_mm, J @ t.pose, atol=0.01 * abs(expect[2]))
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.lists(st.lists(st.integers(0, 4095), min_size=6, max_size=6), min_size=4, max_size=4),
+       st.sampled_from(["servo", "regulator"]))
+def test_any_valve_sequence_keeps_the_state_finite_and_physical(rig, commands, valve):
+    # bang-bang commands drive the rods into their end stops: the integrator must stay stable
+    plant = palp_sim.Plant(palp_sim.PlantConfig(valve=valve), rig, seed=1)
+    for cmd in commands:
+        plant.write_valves(cmd)
+        for _ in range(150):
+            plant.step(0.001)
+        t = plant.truth()
+        assert np.all(np.isfinite(t.pose)) and np.all(np.isfinite(t.velocity))
+        assert np.all(t.link_mm > -2.0) and np.all(t.link_mm < 52.0)  # end stops hold
+        p = np.concatenate([t.p1_kpa, t.p2_kpa])
+        assert np.all(p > -plant.patm) and np.all(p < 1000.0)

@@ -98,6 +98,10 @@ def command(sim, scenario_path, duration, rate, seed, log_path, no_log, live, pa
 
     Ctrl-C stops safely: the board is disarmed and the log is closed.
     """
+    from palp_host.busconfig import BusError
+    from palp_host.live import LiveError
+    from palp_host.mcaplog import LogError
+    from palp_host.meshio import MeshError
     from palp_host.runner import RunOptions, run_session
 
     opts = RunOptions(sim=sim, scenario_path=scenario_path, duration=duration, rate=rate, seed=seed,
@@ -106,7 +110,7 @@ def command(sim, scenario_path, duration, rate, seed, log_path, no_log, live, pa
                       data_bitrate=data_bitrate)
     try:
         summary = run_session(opts, status=_status_printer(not quiet and not as_json))
-    except ConfigError as exc:
+    except (ConfigError, BusError, MeshError, LogError, LiveError) as exc:
         raise click.ClickException(str(exc)) from None
     if not quiet and not as_json and sys.stderr.isatty():
         click.echo(err=True)
