@@ -4,7 +4,9 @@
 
 Figures:
 - ``throughput_msg_s``: a session's message mix (telemetry, set-point, 4 host channels, cycle,
-  truth, 2 raw CAN frames per cycle) from the first enqueue until ``close()`` returns.
+  truth, 2 raw CAN frames per cycle) from the first enqueue until ``close()`` returns, with the
+  producer competing for the GIL; ``drain_msg_s``: the writer alone, emptying the backlog left
+  at ``close()``.
 - ``enqueue_us_median`` / ``enqueue_us_p99``: one ``write()`` call on the loop thread.
 - ``loop_p99_us_logging_on`` / ``_off``: per-cycle time of a simulated 1 kHz loop (build the
   records, enqueue them) with the writer thread running vs without a log, and the number of
@@ -49,10 +51,14 @@ def bench_throughput(folder: Path, cycles: int) -> dict:
             log.write(topic, t, rec)
         log.write_can(t, "tx", frame)
     t_enq = time.perf_counter() - t0
+    backlog = log.stats()["queued"]
+    t_close = time.perf_counter()
     stats = log.close()
+    drain = time.perf_counter() - t_close
     total = time.perf_counter() - t0
     return {"messages": stats["messages"], "dropped": stats["dropped"],
             "throughput_msg_s": round(stats["messages"] / total),
+            "drain_msg_s": round(backlog / drain) if backlog > 1000 else None,
             "enqueue_all_us_per_msg": round(1e6 * t_enq / max(stats["messages"], 1), 3),
             "bytes_per_msg": round(stats["bytes"] / max(stats["messages"], 1), 1)}
 

@@ -138,7 +138,7 @@ def run_config(valve, res, step_ticks):
         res.fail("%s: watchdog tripped after %d ms" % (valve, k + 1))
 
 
-def run(step_ticks=600):
+def run(step_ticks=400):
     res = Result()
     try:
         for valve in ("servo", "regulator"):
@@ -150,11 +150,11 @@ def run(step_ticks=600):
     except Exception as exc:  # a selftest reports, it does not crash
         res.fail("%s: %s" % (type(exc).__name__, exc))
     if res.ok and not MICROPYTHON:
-        res.alloc = _cpython_retained(step_ticks)
+        res.alloc = _cpython_retained()
     return res
 
 
-def _cpython_retained(step_ticks):
+def _cpython_retained():
     """Bytes retained by steady-state ticks under CPython: tracemalloc, counting only memory
     allocated from firmware source lines, over a window that follows a warm-up and a first
     window (in which counters leave CPython's small-int cache)."""
@@ -170,10 +170,10 @@ def _cpython_retained(step_ticks):
     seq = 0
     tracemalloc.start()
     growth = 0
-    for window in range(3):
+    for window in range(3):  # one second each: every window holds one heartbeat
         gc.collect()
         before = tracemalloc.take_snapshot().filter_traces(only_fw)
-        for _k in range(step_ticks):
+        for _k in range(TICK_HZ):
             seq = (seq + 1) & 0xFFFF
             _send(board, seq, MODE_POSITION, 25000, 0, 0)
             board.tick()

@@ -70,7 +70,7 @@ class StubPlant:
 
     def step(self, dt):
         self._valves_in()
-        nsub = 8
+        nsub = 2
         h = dt / nsub
         sup = self.supply if self.supply_ok else _ATM
         for _ in range(nsub):

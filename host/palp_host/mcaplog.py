@@ -161,7 +161,6 @@ class LogWriter:
             self._channel_ids[t.name] = cid
             self._topic_of[cid] = t.name
         self._can_channel = self._channel_ids[topics.CAN_FRAMES]
-        self._events_channel = self._channel_ids[topics.EVENTS]
         now = clock_ns()
         for name, media_type, data in attachments:
             self._mcap.add_attachment(create_time=now, log_time=now, name=str(name),

@@ -99,6 +99,31 @@ def rms_step_deviation(measured: np.ndarray, model: np.ndarray, step: float) -> 
     return float(np.sqrt(np.mean((measured[ok] - model[ok]) ** 2)) / abs(step))
 
 
+LUMP_MEDIAN_SAMPLES = 25
+
+
+def lump_peak(k_target: np.ndarray, k_realized: np.ndarray,
+              window: int = LUMP_MEDIAN_SAMPLES) -> tuple[float, float]:
+    """(lump stiffness, peak realized stiffness over it), N/mm.
+
+    |f_t|/|delta| is noisy where delta is small, so the peak is taken on a centred moving median
+    of ``window`` samples, over the samples whose target is in the upper half of its range (on
+    the lump), as the DESIGN target "peak >= 80 % of the lump's stiffness" means.
+    """
+    kt = np.asarray(k_target, dtype=float)
+    kr = np.asarray(k_realized, dtype=float)
+    ok = np.isfinite(kt) & np.isfinite(kr)
+    kt, kr = kt[ok], kr[ok]
+    if kt.size == 0:
+        return float("nan"), float("nan")
+    k_lump, k_bg = float(kt.max()), float(kt.min())
+    w = max(1, min(window, kr.size))
+    pad = np.pad(kr, (w // 2, w - 1 - w // 2), mode="edge")
+    smooth = np.median(np.lib.stride_tricks.sliding_window_view(pad, w), axis=1)
+    on_lump = kt >= (k_lump + k_bg) / 2.0
+    return k_lump, float(smooth[on_lump].max())
+
+
 def _mesh_from_scene(data: Data) -> tuple[np.ndarray, np.ndarray] | None:
     for _t, rec in data.get(topics.SCENE, []):
         for ent in rec.get("entities", []):
@@ -250,10 +275,9 @@ def draw_lump(data: Data, fig) -> str:
     ok = np.isfinite(kr) & np.isfinite(kt)
     if not ok.any():
         raise PlotError("lump: no samples in contact with a realized stiffness")
-    k_lump = float(np.nanmax(kt))
-    peak = float(np.nanmax(kr[ok]))
+    k_lump, peak = lump_peak(kt, kr)
     caption = (f"(i) lump recognition: peak realized {peak:.3f} N/mm = {100 * peak / k_lump:.0f} % of the "
-               f"lump's {k_lump:.3f} N/mm")
+               f"lump's {k_lump:.3f} N/mm ({LUMP_MEDIAN_SAMPLES}-sample moving median over the lump)")
     a1.set_title(caption, fontsize=9)
     return caption
 

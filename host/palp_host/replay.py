@@ -62,6 +62,8 @@ class ReplayResult:
     def as_dict(self) -> dict:
         d = dataclasses.asdict(self)
         d["identical"] = self.identical
+        # JSON has no infinity: a record that differs in kind (null vs number) reports null
+        d["max_abs_diff"] = {k: (None if v == float("inf") else v) for k, v in self.max_abs_diff.items()}
         return d
 
 
@@ -314,8 +316,12 @@ def describe(r: ReplayResult) -> str:
         lines.append(f"  identical to the logged estimates ({sum(r.compared.values())} records compared)")
     else:
         for topic, n in r.compared.items():
-            lines.append(f"  {topic}: {r.differing[topic]} of {n} records differ"
-                         + (f", max |diff| {r.max_abs_diff[topic]:.3g}" if r.differing[topic] else ""))
+            worst = r.max_abs_diff[topic]
+            how = ""
+            if r.differing[topic]:
+                how = (", some differ in kind (e.g. contact found vs not)" if worst == float("inf")
+                       else f", max |diff| {worst:.3g}")
+            lines.append(f"  {topic}: {r.differing[topic]} of {n} records differ{how}")
     return "\n".join(lines)
 
 

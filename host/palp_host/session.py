@@ -9,6 +9,7 @@ The loop thread only computes and enqueues: logging happens on the writer's own 
 """
 from __future__ import annotations
 
+import gc
 import signal
 import time
 from dataclasses import dataclass, field
@@ -317,6 +318,10 @@ class Session:
             pass
         armed = False
         error = None
+        # Everything allocated so far lives for the whole session: move it out of the collector's
+        # reach, so a full collection (~100 ms in this process) cannot stall a 1 kHz cycle.
+        gc.collect()
+        gc.freeze()
         try:
             self.handshake()
             # Stream hold set-points at the current pose before arming: the watchdog is fed only

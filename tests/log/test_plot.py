@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 import sample
 from palp_host import topics
-from palp_host.plot import FIGURES, PlotError, gr_response, make_figure, render, rms_step_deviation
+from palp_host.plot import FIGURES, PlotError, gr_response, lump_peak, make_figure, render, rms_step_deviation
 
 
 def _step(n=3000, dt=1e-3, at=0.1, size=5.0):
@@ -47,6 +47,20 @@ def _pose_data(t, hr, h):
         h6 = [0.0, 0.0, h[k], 0, 0, 0]
         recs.append((int(t[k] * 1e9), {"h": h6, "h_r": hr6, "h_cmd": h6, "hdot_cmd": [0.0] * 6}))
     return {topics.POSE: recs}
+
+
+def test_lump_peak_ignores_single_sample_spikes():
+    kt = np.r_[np.full(100, 0.03), np.full(50, 0.15), np.full(100, 0.03)]
+    kr = kt * 0.9
+    kr[10] = 5.0  # |f|/|delta| blows up where delta is tiny
+    kr[120] = 3.0
+    assert lump_peak(kt, kr) == pytest.approx((0.15, 0.135))
+
+
+def test_lump_peak_only_counts_samples_on_the_lump():
+    kt = np.r_[np.full(100, 0.03), np.full(50, 0.15)]
+    kr = np.r_[np.full(100, 0.2), np.full(50, 0.1)]  # stiff off the lump, soft on it
+    assert lump_peak(kt, kr)[1] == pytest.approx(0.1)
 
 
 def test_step_figure_reports_the_rms_deviation(tmp_path):

@@ -56,6 +56,14 @@ def test_a_changed_parameter_changes_the_estimates(session_log):
     assert not result.identical and result.differing[topics.OBSERVER] > 0
 
 
+def test_the_json_result_is_strict_json(session_log):
+    import json
+
+    result = replay(session_log, sets=["contact.on_threshold_n=5.0", "contact.off_threshold_n=4.0"])
+    d = json.loads(json.dumps(result.as_dict(), allow_nan=False))
+    assert d["max_abs_diff"][topics.CONTACT] is None  # contact found in the log, not in the replay
+
+
 def test_an_unknown_section_is_named(session_log):
     with pytest.raises(ConfigError, match="unknown section 'obsrver'"):
         replay(session_log, sets=["obsrver.filter_time_constant_s=0.03"])
@@ -105,3 +113,12 @@ def test_the_attached_mesh_is_used_and_drawn_in_the_replayed_scene(tmp_path):
     logged = read_topics(path, [topics.SCENE])[topics.SCENE]
     assert scene[0][1]["entities"][0]["triangles"] == logged[0][1]["entities"][0]["triangles"]
     assert {a["name"] for a in read_info(out).attachments} == {"scenario.toml", "hemisphere.stl"}
+
+
+def test_a_scenario_file_replaces_the_attached_one(session_log, tmp_path):
+    from pipeline_log import SCENARIO
+
+    other = tmp_path / "other.toml"
+    other.write_text(SCENARIO.replace("[session]", "[observer]\nfilter_time_constant_s = 0.05\n[session]"))
+    result = replay(session_log, scenario_path=other)
+    assert result.differing[topics.OBSERVER] > 0

@@ -287,6 +287,7 @@ def test_any_valve_sequence_keeps_the_state_finite_and_physical(rig, commands, v
             plant.step(0.001)
         t = plant.truth()
         assert np.all(np.isfinite(t.pose)) and np.all(np.isfinite(t.velocity))
-        assert np.all(t.link_mm > -2.0) and np.all(t.link_mm < 52.0)  # end stops hold
+        # end stops hold: < 1 mm into a 100 N/mm stop even when rods fight each other at the limits
+        assert np.all(t.link_mm > -1.0) and np.all(t.link_mm < 51.0)
         p = np.concatenate([t.p1_kpa, t.p2_kpa])
         assert np.all(p > -plant.patm) and np.all(p < 1000.0)

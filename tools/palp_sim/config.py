@@ -66,9 +66,10 @@ class PlantConfig:
     """Stribeck velocity, mm/s."""
     friction_velocity_mm_s: float = 0.5
     """Velocity over which Coulomb friction is regularized (tanh), mm/s."""
-    end_stop_n_per_mm: float = 20.0
-    """End-stop contact stiffness at ℓ = 0 and ℓ = stroke, N/mm."""
-    end_stop_n_s_per_mm: float = 0.05
+    end_stop_n_per_mm: float = 100.0
+    """End-stop contact stiffness at ℓ = 0 and ℓ = stroke, N/mm (0.25 mm under a full 25 N push;
+    stiffer needs a smaller ``substep_s``: the stop mode must keep ω·h < 2)."""
+    end_stop_n_s_per_mm: float = 0.1
     """End-stop contact damping, N·s/mm (acts only while in the stop)."""
 
     sonic_conductance_dm3_s_bar: float = 0.2

@@ -1,0 +1,102 @@
+"""Firmware tick cost: microseconds per Board.tick() under CPython and under MicroPython (wasm).
+
+    python benchmarks/bench_firmware.py [--quick]
+
+Figures (dict from run()):
+  cpython_us_per_tick        Board.tick() alone, stub port, POSITION mode, FD telemetry every tick
+  cpython_sim_us_per_tick    one lockstep step on the sim port: tick + palp_sim plant.step + CAN
+  sim_realtime_factor        simulated seconds per wall second for that closed loop
+  micropython_us_per_tick    Board.tick() under the npm WebAssembly MicroPython (selftest.py's figure)
+  micropython_alloc_bytes    steady-state allocation measured there (must be 0)
+A board (STM32F405, 168 MHz) runs bytecode roughly 30-60x slower than the wasm port on a desktop;
+check it there with `mpremote run firmware/selftest.py`.
+"""
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "firmware"))
+
+
+def _cpython_tick(n: int) -> float:
+    from palp_fw.board import Board
+    from palp_fw.control import MODE_POSITION
+    from palp_fw.stub import StubPlant, StubPort
+
+    port = StubPort(StubPlant())
+    board = Board(port)
+    board.arm()
+    total = 0
+    for k in range(n):
+        for i in range(6):
+            board.sp_ref[i] = 25000
+        board.stage_setpoint((k + 1) & 0xFFFF, MODE_POSITION, 0)
+        t0 = time.perf_counter_ns()
+        board.tick()
+        total += time.perf_counter_ns() - t0
+        port.advance()
+    return total / n / 1000.0
+
+
+def _cpython_sim(n: int) -> tuple[float, float]:
+    import can
+
+    from palp_fw.board import Board
+    from palp_fw.control import MODE_POSITION
+    from palp_fw.ports.sim import SimPort
+    from palp_host.config import load_rig
+    from palp_sim import Plant, PlantConfig
+
+    plant = Plant(PlantConfig(), load_rig(), seed=1)
+    bus = can.Bus(interface="virtual", channel="bench-firmware", receive_own_messages=False)
+    try:
+        board = Board(SimPort(plant, bus))
+        board.arm()
+        t0 = time.perf_counter()
+        for k in range(n):
+            for i in range(6):
+                board.sp_ref[i] = 25000
+            board.stage_setpoint((k + 1) & 0xFFFF, MODE_POSITION, 0)
+            board.tick()
+            plant.step(1e-3)
+        wall = time.perf_counter() - t0
+    finally:
+        bus.shutdown()
+    return wall / n * 1e6, (n * 1e-3) / wall
+
+
+def _micropython() -> tuple[float | None, int | None]:
+    node = shutil.which("node")
+    runner = ROOT / "tests" / "firmware" / "mp_runner.mjs"
+    if node is None:
+        return None, None
+    r = subprocess.run([node, str(runner), "--file", str(ROOT / "firmware" / "selftest.py")],
+                       capture_output=True, text=True, timeout=600, cwd=ROOT)
+    m = re.search(r"selftest: PASS ticks=\d+ us_per_tick=([\d.]+) alloc_bytes=(\d+)", r.stdout)
+    if not m:
+        return None, None
+    return float(m.group(1)), int(m.group(2))
+
+
+def run(quick: bool) -> dict:
+    n = 2000 if quick else 20000
+    out = {"cpython_us_per_tick": round(_cpython_tick(n), 2)}
+    us, rtf = _cpython_sim(n // 2)
+    out["cpython_sim_us_per_tick"] = round(us, 2)
+    out["sim_realtime_factor"] = round(rtf, 2)
+    mp_us, mp_alloc = _micropython()
+    out["micropython_us_per_tick"] = mp_us
+    out["micropython_alloc_bytes"] = mp_alloc
+    return out
+
+
+if __name__ == "__main__":
+    figures = run("--quick" in sys.argv[1:])
+    for k, v in figures.items():
+        print(f"{k:28s} {v if v is not None else 'n/a (node or the npm MicroPython missing)'}")

@@ -1,0 +1,82 @@
+"""The host's side of a lost board: offline after 3 quiet telemetry periods, disarm, record, and
+no re-arming unless asked."""
+import pytest
+from palp_host.logread import read_info
+from palp_host.mcaplog import LogWriter
+from rig import ST, with_faults
+
+BUS_OFF_AT_S = 0.4
+HOST_BUS_OFF = with_faults(host_bus=dict(bus_off_at_s=BUS_OFF_AT_S, bus_off_for_s=0.05))
+
+
+class EventClock:
+    """A log stand-in that stamps each event with the plant's time (what the tests measure)."""
+
+    def __init__(self, plant):
+        self.plant = plant
+        self.events = []
+
+    def write(self, topic, t_ns, record):
+        pass
+
+    def event(self, t_ns, level, source, code, text):
+        self.events.append((self.plant.t, level, code, text))
+
+
+def _offline_run(make_rig):
+    rig = make_rig(HOST_BUS_OFF)
+    log = EventClock(rig.simboard.plant)
+    summary = rig.session(log=log, free_running=True).run()
+    return rig, log, summary
+
+
+def test_silent_board_is_marked_offline_after_3_periods(make_rig):
+    rig, log, summary = _offline_run(make_rig)
+    assert not summary["ok"] and "offline" in summary["error"]
+    t_offline = next(t for t, _, _, text in log.events if "offline" in text)
+    period = 1.0 / rig.scenario.session.rate_hz
+    assert t_offline - BUS_OFF_AT_S <= 3 * period + 1e-9
+
+
+def test_offline_host_tries_to_disarm_and_records_the_attempt(make_rig):
+    _, log, _ = _offline_run(make_rig)
+    offline = next(i for i, (_, _, _, text) in enumerate(log.events) if "offline" in text)
+    disarm = [i for i, (_, _, code, _) in enumerate(log.events) if code in ("disarm", "disarmed")]
+    assert disarm and disarm[-1] > offline, log.events
+
+
+def test_board_lost_to_the_host_is_safe_and_stays_disarmed_after_the_bus_returns(make_rig):
+    rig, _, _ = _offline_run(make_rig)
+    rig.step(300)  # the bus is back; the host does nothing more
+    assert rig.in_safe_state()
+    assert rig.board.safety.latched & ST.ST_WATCHDOG
+
+
+def test_offline_event_is_in_the_log(make_rig, tmp_path):
+    rig = make_rig(HOST_BUS_OFF)
+    path = tmp_path / "offline.mcap"
+    log = LogWriter(path, metadata={}, attachments=[])
+    try:
+        rig.session(log=log, free_running=True).run()
+    finally:
+        log.close()
+    texts = [f.get("text", "") for f in read_info(path).faults]
+    assert any("offline" in t for t in texts), texts
+
+
+@pytest.mark.xfail(strict=True, reason="session.Session.run counts quiet periods only when link.lockstep is "
+                   "False: in lockstep (palp-host run --sim) a silent board is never marked offline")
+def test_silent_board_is_marked_offline_in_lockstep_too(make_rig):
+    rig = make_rig(HOST_BUS_OFF)
+    summary = rig.session().run()
+    assert not summary["ok"] and "offline" in (summary["error"] or "")
+
+
+@pytest.mark.xfail(strict=True, reason="Session ignores the telemetry status bits: when the board's PALP_FAULT "
+                   "report is lost (sent while the host was off the bus) the host runs on against a "
+                   "board latched in its safe state and reports ok")
+def test_a_fault_latched_while_the_host_was_away_ends_the_session(make_rig):
+    rig = make_rig(HOST_BUS_OFF)
+    summary = rig.session().run()
+    assert rig.board.safety.latched  # the board did trip
+    assert not summary["ok"]
