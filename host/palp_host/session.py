@@ -307,6 +307,33 @@ class Session:
             "k_realized": None if c is None or c.contact is None else float(c.realized_stiffness),
         })
 
+    OFFLINE_PERIODS = 3
+
+    def _run_loop(self, run_end_s: float) -> None:
+        """React to telemetry until the run ends; a board silent for 3 host periods is offline.
+
+        Lockstep counts silence in board ticks (each pump is one tick), a real bus in wall time.
+        """
+        cfg = self.scenario.session
+        silent_ticks = 0
+        last_tel_wall = self.clock()
+        while self.board_t_s < run_end_s and not self.stop_requested:
+            before = self.stats.cycles
+            self._handle(self.link.pump(self.period_s), self._cycle)
+            if self.stats.cycles != before:
+                silent_ticks = 0
+                last_tel_wall = self.clock()
+            else:
+                silent_ticks += 1
+                silent = (silent_ticks > self.OFFLINE_PERIODS * cfg.telemetry_every if self.link.lockstep
+                          else self.clock() - last_tel_wall > self.OFFLINE_PERIODS * self.period_s)
+                if silent:
+                    self._event("fault", "host", "board_offline",
+                                f"no telemetry for {self.OFFLINE_PERIODS} periods: disarming")
+                    raise SessionError(f"board offline: no telemetry for {self.OFFLINE_PERIODS} host periods "
+                                       f"({self.OFFLINE_PERIODS * self.period_s * 1e3:.0f} ms)")
+            self._status_line()
+
     def run(self) -> dict:
         """Handshake, arm, settle, tare, run for the scenario's duration, disarm. Returns the summary."""
         cfg = self.scenario.session
@@ -346,17 +373,7 @@ class Session:
                 self.link.simboard.start_script()
             run_end = self.board_t_s + cfg.duration_s
             self.run_t0_s = self.board_t_s
-            quiet = 0
-            while self.board_t_s < run_end and not self.stop_requested:
-                before = self.stats.cycles
-                self._handle(self.link.pump(3 * self.period_s), self._cycle)
-                if self.stats.cycles == before and not self.link.lockstep:
-                    quiet += 1
-                    if quiet >= 3:
-                        raise SessionError("board offline: no telemetry for 3 periods")
-                else:
-                    quiet = 0
-                self._status_line()
+            self._run_loop(run_end)
         except (SessionError, PipelineError, KinematicsError) as exc:
             # Whatever stops the loop, the board is disarmed below and the log closed by the caller.
             error = str(exc)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import can
 import numpy as np
+
 from palp_fw.board import Board
 from palp_fw.control import MODE_FORCE, MODE_POSITION
 from palp_fw.ports.sim import SimPort

@@ -3,6 +3,7 @@ board.tick(); plant.step(dt); host.poll() -- the host sees only CAN frames."""
 from __future__ import annotations
 
 import can
+
 from palp_fw.board import Board
 from palp_fw.ports.sim import SimPort
 

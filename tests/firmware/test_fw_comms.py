@@ -3,6 +3,7 @@ python-can virtual bus: set-points in, telemetry out, the control plane, signing
 import numpy as np
 import pytest
 from fw_hostlink import HostLink
+
 from palp_fw.control import MODE_HOLD, MODE_IDLE, MODE_POSITION
 from palp_protocol import frames
 from palp_protocol.generated import palpation as mav

@@ -2,6 +2,7 @@
 import can
 import pytest
 from click.testing import CliRunner
+
 from palp_host.commands.flash import command
 from palp_tools import flash
 

@@ -4,6 +4,7 @@ Most tests use the firmware's own stub plant (palp_fw.stub) for speed; the watch
 runs against palp_sim's plant and measures in the board's simulated time (ticks_us)."""
 import pytest
 from fw_closedloop import Rig
+
 from palp_fw import safety as sf
 from palp_fw.board import Board
 from palp_fw.compat import ticks_diff

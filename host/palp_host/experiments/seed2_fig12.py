@@ -18,7 +18,8 @@ from palp_host.experiments.base import Experiment, result, row
 
 K_BG, K_LUMP = 0.03, 0.15
 FORCE_N = 0.5
-LUMP_DEPTH_MM = 15.0  # lump centre below the model's top
+LUMP_DEPTH_MM = 8.0  # lump centre below the model's top (shallow: the press axis of a dome
+# converges inward, so a deep lump would be felt from far off)
 HALF_PATH_MM = 25.0
 SMOOTH_SAMPLES = 51
 TARGET_PCT = 80.0
@@ -87,7 +88,9 @@ def passes(x_mm: np.ndarray, min_len: int = 200) -> list[tuple[int, int]]:
 
 
 def analyse(s: common.Series, case: Case) -> dict:
-    k = metrics.moving_median(np.where(s.in_contact, s.k_realized, np.nan), SMOOTH_SAMPLES)
+    fmag = np.linalg.norm(s.true_force_n, axis=1)
+    pressing = s.in_contact & (fmag >= 0.9 * FORCE_N)  # drops the touch and release transients
+    k = metrics.moving_median(np.where(pressing, s.k_realized, np.nan), SMOOTH_SAMPLES)
     x = s.true_point_mm[:, 0]
     half = case.diameter_mm / 2.0 + 10.0
     res = []
