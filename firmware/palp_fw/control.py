@@ -119,7 +119,7 @@ class LinkControl:
         self.rkp_q8 = q(p("r_kp_kpa_n") * 0.1, 8, 8000)             # 0.01 kPa per mN
         self.rki_q12 = q(p("r_ki_kpa_n_s") * 0.1 * dt, 12, 8000)     # 0.01 kPa per mN per tick
         self.rkv_q16 = q(p("r_kv_kpa_mm_s") * 0.1, 16, 2500)        # 0.01 kPa per um/s
-        self.rdac_q12 = q(1.0 / (p("reg_kpa_per_cnt") * 100.0), 12, 1 << 16)  # counts per 0.01 kPa
+        self.rdac_q16 = q(1.0 / (p("reg_kpa_per_cnt") * 100.0), 16, 1 << 14)  # counts per 0.01 kPa; * 6e4 < 1e9
         self.rint_lim = 50000 << 12
 
     # ---------------------------------------------------------------- sensing
@@ -204,7 +204,7 @@ class LinkControl:
         p_set = (f * 10000 + self.p2[i] * self.a2c) // self.a1c
         p_set += ((self.rkp_q8 * e) >> 8) + (ri >> 12) + ((self.rkv_q16 * self.vel_ums[i]) >> 16)
         p_set = clamp(p_set, 0, 60000)
-        return clamp((p_set * self.rdac_q12) >> 12, 0, DAC_MAX)
+        return clamp((p_set * self.rdac_q16 + 32768) >> 16, 0, DAC_MAX)
 
     def force_loop(self, i, fref_mn):
         self.fref_mn[i] = fref_mn

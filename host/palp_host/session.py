@@ -189,13 +189,15 @@ class Session:
             self._event("fault", "board", FAULT_NAMES.get(msg.code, str(msg.code)),
                         f"{link}: {text.rstrip(chr(0))} (value {msg.value:g})")
 
-    def _wait_for(self, predicate, timeout_s: float, what: str, on_telemetry=None) -> None:
-        """Pump the link until ``predicate()``; board time in lockstep, wall time otherwise."""
+    def _wait_for(self, predicate, timeout_s: float, what: str, on_telemetry=None, abortable=True) -> None:
+        """Pump the link until ``predicate()``; board time in lockstep, wall time otherwise.
+
+        A stop request (Ctrl-C) aborts the wait unless ``abortable`` is False (the disarm)."""
         deadline_wall = self.clock() + max(timeout_s, 0.05) * (20.0 if self.link.lockstep else 1.0)
         ticks = 0
         max_ticks = int(timeout_s * self.scenario.session.tick_hz) + 1
         while not predicate():
-            if self.stop_requested:
+            if self.stop_requested and abortable:
                 raise SessionError(f"stopped while waiting for {what}")
             self._handle(self.link.pump(0.01), on_telemetry or self._passive_telemetry)
             ticks += 1
@@ -239,14 +241,15 @@ class Session:
         fw = v.firmware_version
         return f"{fw >> 16}.{(fw >> 8) & 0xFF}.{fw & 0xFF}"
 
-    def _command(self, send, name: str, timeout_s: float = 0.5, on_telemetry=None) -> None:
+    def _command(self, send, name: str, timeout_s: float = 0.5, on_telemetry=None, abortable=True) -> None:
         """Send a command (``send()`` returns its request id) and wait for an ACCEPTED ack."""
         try:
             request_id = send()
         except ProtocolError as exc:
             raise SessionError(str(exc)) from None
         acks = self.transport.acks
-        self._wait_for(lambda: request_id in acks, timeout_s, f"the board's ack to {name}", on_telemetry)
+        self._wait_for(lambda: request_id in acks, timeout_s, f"the board's ack to {name}", on_telemetry,
+                       abortable)
         ack = acks.pop(request_id)
         if ack.result != mav.PALP_RESULT_ACCEPTED:
             reason = RESULT_NAMES.get(ack.result, str(ack.result))
@@ -382,7 +385,7 @@ class Session:
             if armed:
                 try:
                     self._command(self.transport.disarm, "DISARM", timeout_s=0.2,
-                                  on_telemetry=self._passive_telemetry)
+                                  on_telemetry=self._passive_telemetry, abortable=False)
                     self._event("info", "host", "disarmed", "board disarmed")
                 except SessionError as exc:
                     self._event("error", "host", "disarm", str(exc))

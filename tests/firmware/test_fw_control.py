@@ -45,7 +45,7 @@ def test_board_set_param_takes_effect_in_the_loop_gains():
     b = Board(StubPort(StubPlant()))
     before = b.ctl.kp_q10
     b.set_param("x_kp_n_mm", 1.2)
-    assert b.ctl.kp_q10 == 2 * before
+    assert b.ctl.kp_q10 == round(1.2 * 1024) != before
 
 
 def test_encoder_counts_become_micrometres():
@@ -83,7 +83,7 @@ def test_idle_vents_the_regulator():
 
 def test_positive_position_error_opens_the_servo_valve_towards_the_head_side():
     c = _ctl()
-    c.measure([2500] * 6, [1500] * 12)
+    c.measure([2500] * 6, [1344] * 6 + [1500] * 6)  # p1 A1 = p2 A2: no force yet
     for i in range(6):
         c.ref_um[i] = 27000
     c.run(MODE_POSITION)

@@ -145,11 +145,20 @@ def _scenario_with_mesh(tmp_path, mesh_name, content: bytes):
 DXF_NO_FACES = b"0\nSECTION\n2\nENTITIES\n0\nLINE\n8\n0\n10\n0\n20\n0\n30\n0\n11\n1\n21\n1\n31\n0\n0\nENDSEC\n0\nEOF\n"
 
 
+DEGENERATE_STL = (b"solid d\n" + b"".join(
+    b"facet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex %d 0 0\nvertex %d 0 0\nendloop\nendfacet\n" % (k, 2 * k)
+    for k in range(1, 4)) + b"endsolid d\n")
+
+# huge meshes (> meshio.DEFAULT_MAX_FACES) and open (non-watertight) ones are covered in
+# tests/host/test_meshio.py: huge is refused, open is flagged and used.
+
+
 @pytest.mark.parametrize("name, content, words", [
-    ("empty.stl", b"", "mesh"),
-    ("model.xyz", b"0 0 0\n1 0 0\n", "xyz"),
-    ("flat.dxf", DXF_NO_FACES, "3DFACE"),
-    ("garbage.stl", b"solid x\nfacet normal nonsense\n", "mesh"),
+    ("empty.stl", b"", "the mesh is empty"),
+    ("model.xyz", b"0 0 0\n1 0 0\n", "unsupported mesh format '.xyz'"),
+    ("flat.dxf", DXF_NO_FACES, "no 3D faces"),
+    ("garbage.stl", b"solid x\nfacet normal nonsense\n", "the mesh is empty"),
+    ("degenerate.stl", DEGENERATE_STL, "degenerate"),
 ])
 def test_run_with_a_bad_mesh_says_what_is_wrong_without_a_traceback(tmp_path, name, content, words):
     r = _cli("run", "--sim", "--scenario", str(_scenario_with_mesh(tmp_path, name, content)), "--no-log",
