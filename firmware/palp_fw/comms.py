@@ -382,11 +382,26 @@ class Comms:
     def send_telemetry(self):
         b = self.board
         ctl = b.ctl
+        tl = self.t_link
+        t1 = self.t_p1
+        t2 = self.t_p2
+        pos = ctl.pos_um
+        p1 = ctl.p1
+        p2 = ctl.p2
         for i in range(6):
-            self.t_link[i] = clamp(ctl.pos_um[i], 0, 65535)
-            self.t_p1[i] = clamp(ctl.p1[i], 0, 65535)
-            self.t_p2[i] = clamp(ctl.p2[i], 0, 65535)
-            self.t_wrench[i] = clamp(b.ft[i] - self.ft_offset[i], -32768, 32767) if b.ft_present else 0
+            # u16 on the wire: clamp inline (a call per value costs more than the compare)
+            x = pos[i]
+            tl[i] = 0 if x < 0 else (65535 if x > 65535 else x)
+            x = p1[i]
+            t1[i] = 0 if x < 0 else (65535 if x > 65535 else x)
+            x = p2[i]
+            t2[i] = 0 if x < 0 else (65535 if x > 65535 else x)
+        if b.ft_present:
+            for i in range(6):
+                self.t_wrench[i] = clamp(b.ft[i] - self.ft_offset[i], -32768, 32767)
+        elif self.t_wrench[0] or self.t_wrench[1] or self.t_wrench[2]:
+            for i in range(6):
+                self.t_wrench[i] = 0
         status = b.status()
         seq = b.tlm_seq
         t_us = b.t_us & 0x3FFFFFFF

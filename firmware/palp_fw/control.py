@@ -173,44 +173,118 @@ class LinkControl:
         for i in range(N_LINKS):
             self.hold_um[i] = self.pos_um[i]
 
-    @native
-    def position_servo(self, i, ref_um, vff_ums, fff_mn):
-        """Force reference (mN) for link i tracking ref_um with feed-forwards."""
-        e = clamp(ref_um - self.pos_um[i], -_E_POS_MAX, _E_POS_MAX)
-        ev = clamp(vff_ums - self.vel_ums[i], -_E_VEL_MAX, _E_VEL_MAX)
-        xi = self.xint[i] + self.ki_q16 * e
-        xi = clamp(xi, -self.ilim_q16, self.ilim_q16)
-        self.xint[i] = xi
-        f = fff_mn + ((self.kp_q10 * e) >> 10) + ((self.kd_q12 * ev) >> 12) + (xi >> 16)
-        return clamp(f, -self.fmax, self.fmax)
+    # The loops run over all six links in one call each, with the clamps written out inline:
+    # under MicroPython a function call costs more than the arithmetic it would save.
 
     @native
-    def force_servo_valve(self, i, fref_mn):
-        """Fig. 4 force loop for the 5/3 servo valve: returns the DAC command (counts)."""
-        e = clamp(fref_mn - self.force_mn[i], -_E_F_MAX, _E_F_MAX)
-        lim = self.umax << 16
-        fi = clamp(self.fint[i] + self.fki_q16 * e, -lim, lim)
-        self.fint[i] = fi
-        u = ((self.fkp_q16 * e) >> 16) + (fi >> 16) + ((self.fkv_q20 * self.vel_ums[i]) >> 20)
-        return DAC_CENTRE + clamp(u, -self.umax, self.umax)
+    def position_servo(self, ref, vff, fff):
+        """fref_mn[i] = force (mN) that makes link i track ref[i] (um) with the velocity (um/s)
+        and force (mN) feed-forwards vff[i], fff[i]; vff/fff may be None (zero)."""
+        pos = self.pos_um
+        vel = self.vel_ums
+        xint = self.xint
+        out = self.fref_mn
+        kp = self.kp_q10
+        kd = self.kd_q12
+        ki = self.ki_q16
+        ilim = self.ilim_q16
+        fmax = self.fmax
+        for i in range(N_LINKS):
+            e = ref[i] - pos[i]
+            if e > _E_POS_MAX:
+                e = _E_POS_MAX
+            elif e < -_E_POS_MAX:
+                e = -_E_POS_MAX
+            ev = -vel[i] if vff is None else vff[i] - vel[i]
+            if ev > _E_VEL_MAX:
+                ev = _E_VEL_MAX
+            elif ev < -_E_VEL_MAX:
+                ev = -_E_VEL_MAX
+            xi = xint[i] + ki * e
+            if xi > ilim:
+                xi = ilim
+            elif xi < -ilim:
+                xi = -ilim
+            xint[i] = xi
+            f = ((kp * e) >> 10) + ((kd * ev) >> 12) + (xi >> 16)
+            if fff is not None:
+                f += fff[i]
+            if f > fmax:
+                f = fmax
+            elif f < -fmax:
+                f = -fmax
+            out[i] = f
 
     @native
-    def force_regulator(self, i, fref_mn):
-        """Force loop for the head-side pressure regulator: returns the DAC command (counts)."""
-        f = clamp(fref_mn, -_E_F_MAX, _E_F_MAX)
-        e = clamp(f - self.force_mn[i], -_E_F_MAX, _E_F_MAX)
-        ri = clamp(self.fint[i] + self.rki_q12 * e, -self.rint_lim, self.rint_lim)
-        self.fint[i] = ri
-        p_set = (f * 10000 + self.p2[i] * self.a2c) // self.a1c
-        p_set += ((self.rkp_q8 * e) >> 8) + (ri >> 12) + ((self.rkv_q16 * self.vel_ums[i]) >> 16)
-        p_set = clamp(p_set, 0, 60000)
-        return clamp((p_set * self.rdac_q16 + 32768) >> 16, 0, DAC_MAX)
+    def force_servo_valve(self):
+        """Fig. 4 force loop, 5/3 servo valve: dac[i] from fref_mn[i] (see the module header)."""
+        fref = self.fref_mn
+        fm = self.force_mn
+        vel = self.vel_ums
+        fint = self.fint
+        dac = self.dac
+        kp = self.fkp_q16
+        ki = self.fki_q16
+        kv = self.fkv_q20
+        umax = self.umax
+        lim = umax << 16
+        for i in range(N_LINKS):
+            e = fref[i] - fm[i]
+            if e > _E_F_MAX:
+                e = _E_F_MAX
+            elif e < -_E_F_MAX:
+                e = -_E_F_MAX
+            fi = fint[i] + ki * e
+            if fi > lim:
+                fi = lim
+            elif fi < -lim:
+                fi = -lim
+            fint[i] = fi
+            u = ((kp * e) >> 16) + (fi >> 16) + ((kv * vel[i]) >> 20)
+            if u > umax:
+                u = umax
+            elif u < -umax:
+                u = -umax
+            dac[i] = DAC_CENTRE + u
 
-    def force_loop(self, i, fref_mn):
-        self.fref_mn[i] = fref_mn
-        if self.valve_type == VALVE_SERVO:
-            return self.force_servo_valve(i, fref_mn)
-        return self.force_regulator(i, fref_mn)
+    @native
+    def force_regulator(self):
+        """Force loop, head-side pressure regulator: dac[i] = head pressure set-point for
+        fref_mn[i] by the static inverse (Fref + p2 A2) / A1 plus a PI on the force error."""
+        fref = self.fref_mn
+        fm = self.force_mn
+        vel = self.vel_ums
+        p2 = self.p2
+        fint = self.fint
+        dac = self.dac
+        a1 = self.a1c
+        a2 = self.a2c
+        kp = self.rkp_q8
+        ki = self.rki_q12
+        kv = self.rkv_q16
+        lim = self.rint_lim
+        g = self.rdac_q16
+        for i in range(N_LINKS):
+            f = fref[i]
+            e = f - fm[i]
+            if e > _E_F_MAX:
+                e = _E_F_MAX
+            elif e < -_E_F_MAX:
+                e = -_E_F_MAX
+            ri = fint[i] + ki * e
+            if ri > lim:
+                ri = lim
+            elif ri < -lim:
+                ri = -lim
+            fint[i] = ri
+            p_set = (f * 10000 + p2[i] * a2) // a1
+            p_set += ((kp * e) >> 8) + (ri >> 12) + ((kv * vel[i]) >> 16)
+            if p_set > 60000:
+                p_set = 60000
+            elif p_set < 0:
+                p_set = 0
+            c = (p_set * g + 32768) >> 16
+            dac[i] = c if c < DAC_MAX else DAC_MAX
 
     def safe_dac(self):
         """Valve command of the vent / safe state: servo valve closed at centre (a 5/3
@@ -228,11 +302,15 @@ class LinkControl:
                 self.fint[i] = 0
                 self.fref_mn[i] = 0
             return
-        for i in range(N_LINKS):
-            if mode == MODE_FORCE:
-                fr = clamp(self.fff_mn[i], -self.fmax, self.fmax)
-            elif mode == MODE_HOLD:
-                fr = self.position_servo(i, self.hold_um[i], 0, 0)
-            else:
-                fr = self.position_servo(i, self.ref_um[i], self.vff_ums[i], self.fff_mn[i])
-            dac[i] = self.force_loop(i, fr)
+        if mode == MODE_FORCE:
+            # the force set-points arrive in fff_mn (the FORCE-mode reference, mN)
+            for i in range(N_LINKS):
+                self.fref_mn[i] = clamp(self.fff_mn[i], -self.fmax, self.fmax)
+        elif mode == MODE_HOLD:
+            self.position_servo(self.hold_um, None, None)
+        else:
+            self.position_servo(self.ref_um, self.vff_ums, self.fff_mn)
+        if self.valve_type == VALVE_SERVO:
+            self.force_servo_valve()
+        else:
+            self.force_regulator()

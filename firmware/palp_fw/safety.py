@@ -141,23 +141,26 @@ class Safety:
 
         The bottom rail is 0 kPa gauge, a legal reading (vented chamber), so only the top rail is
         checked; a ratiometric 0.5-4.5 V sensor would make both rails checkable."""
+        rc = self.rail_count
         for i in range(12):
             if pres_raw[i] >= 4095:
-                self.rail_count[i] += 1
-                if self.rail_count[i] >= self.rail_ticks:
+                rc[i] += 1
+                if rc[i] >= self.rail_ticks:
                     self.trip(FAULT_SENSOR, i % 6, pres_raw[i])
-            else:
-                self.rail_count[i] = 0
+            elif rc[i]:
+                rc[i] = 0
+        jump = self.enc_jump
         for i in range(6):
             d = dpos_um[i]
-            if d > self.enc_jump or d < -self.enc_jump:
+            if d > jump or d < -jump:
                 self.trip(FAULT_SENSOR, i, d)
 
     def check_pressure(self, p1, p2):
+        pmax = self.p_max
         for i in range(6):
-            if p1[i] > self.p_max:
+            if p1[i] > pmax:
                 self.trip(FAULT_PRESSURE_LIMIT, i, p1[i])
-            if p2[i] > self.p_max:
+            if p2[i] > pmax:
                 self.trip(FAULT_PRESSURE_LIMIT, i, p2[i])
 
     def arm_reset(self):
@@ -169,11 +172,14 @@ class Safety:
         """A link that has been inside its soft limits since arming and leaves them by more
         than pos_tol_mm trips the fault. A link armed on its end stop (a vented rig rests
         there) is not a fault until it has first come inside."""
+        lo = self.soft_lo
+        hi = self.soft_hi
+        inside = self.inside
         for i in range(6):
             x = pos_um[i]
-            if x >= self.soft_lo and x <= self.soft_hi:
-                self.inside[i] = 1
-            elif self.inside[i] and (x < self.pos_lo or x > self.pos_hi):
+            if x >= lo and x <= hi:
+                inside[i] = 1
+            elif inside[i] and (x < self.pos_lo or x > self.pos_hi):
                 self.trip(FAULT_POSITION_LIMIT, i, x)
 
     def check_supply(self, dac, p1, p2, regulator):
@@ -182,19 +188,22 @@ class Safety:
         Servo valve: opening >= sup_open_cnt towards a chamber while that chamber stays below
         sup_min_kpa for sup_time_s. Regulator: head-side set-point above sup_min_kpa + the
         opening threshold (counts, as pressure) while p1 stays below sup_min_kpa."""
+        opening = self.sup_open
+        pmin = self.sup_min
+        sc = self.sup_count
         for i in range(6):
             fed_low = False
             if regulator:
-                fed_low = dac[i] >= self.sup_open and p1[i] < self.sup_min
+                fed_low = dac[i] >= opening and p1[i] < pmin
             else:
                 u = dac[i] - 2048
-                if u >= self.sup_open:
-                    fed_low = p1[i] < self.sup_min
-                elif u <= -self.sup_open:
-                    fed_low = p2[i] < self.sup_min
+                if u >= opening:
+                    fed_low = p1[i] < pmin
+                elif u <= -opening:
+                    fed_low = p2[i] < pmin
             if fed_low:
-                self.sup_count[i] += 1
-                if self.sup_count[i] >= self.sup_ticks:
+                sc[i] += 1
+                if sc[i] >= self.sup_ticks:
                     self.trip(FAULT_SUPPLY_LOSS, i, p1[i] if regulator or dac[i] >= 2048 else p2[i])
-            else:
-                self.sup_count[i] = 0
+            elif sc[i]:
+                sc[i] = 0

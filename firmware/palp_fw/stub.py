@@ -191,10 +191,10 @@ class StubPort(Port):
         self.plant.write_valves(buf)
 
     def can_send(self, can_id, data, length, fd):
+        # like a board's FIFO write: no copy in Python (the data stays in the caller's buffer)
         self.tx_count += 1
         self.tx_last_id = can_id
-        for k in range(length):
-            self.tx_last[k] = data[k]
+        self.tx_last = data
         self.tx_last_len = length
         return True
 

@@ -14,7 +14,9 @@ _COMMAND_MODULES = [
     "plot",
     "replay",
     "log",
+    "experiment",
     "protocol",
+    "flash",
 ]
 
 

@@ -74,8 +74,11 @@ def log_metadata(scenario, rig) -> dict:
     }
 
 
-def run_session(opts: RunOptions, status=None) -> dict:
-    """Build and run one session; returns the summary dict (with the log's path and counts)."""
+def run_session(opts: RunOptions, status=None, notify=None) -> dict:
+    """Build and run one session; returns the summary dict (with the log's path and counts).
+
+    ``status`` gets the live status dicts, ``notify`` one-off messages for the user (both optional).
+    """
     from palp_host.pipeline import Pipeline
     from palp_host.session import BusLink, Session, SimLink
     from palp_host.tapbus import TapBus
@@ -105,6 +108,7 @@ def run_session(opts: RunOptions, status=None) -> dict:
                            data_bitrate=opts.data_bitrate)
 
         tap = None
+        scene_source = scenario.mesh_path or surface
         if opts.log_path is not None:
             from palp_host.mcaplog import LogWriter
 
@@ -114,17 +118,21 @@ def run_session(opts: RunOptions, status=None) -> dict:
                 attachments.append((scenario.mesh_path.name, "application/octet-stream",
                                     scenario.mesh_path.read_bytes()))
             log = LogWriter(opts.log_path, metadata=log_metadata(scenario, rig), attachments=attachments)
-            if hasattr(log, "write_scene"):
-                log.write_scene(surface)
+            log.write_scene(scene_source, offset_mm=scenario.model.mesh_offset_mm)
 
-            def tap(direction, msg, _log=log, _sb=simboard):
-                t = _sb.plant.truth().t_s if _sb is not None else msg.timestamp
+            # Frames are stamped on the board's clock in simulation (the plant's time, cheap to
+            # read), on the interface's receive/send time on a real bus.
+            def tap(direction, msg, _log=log, _plant=simboard.plant if simboard else None):
+                t = _plant.t if _plant is not None else msg.timestamp
                 _log.write_can(int(t * 1e9), direction, msg)
 
         if opts.live:
             from palp_host.live import LiveServer
 
             live = LiveServer()
+            live.write_scene(scene_source, offset_mm=scenario.model.mesh_offset_mm)
+            if notify is not None:
+                notify(f"live view: in the Foxglove app, open a connection to {live.url}")
         transport = Transport(TapBus(bus, tap), node=scenario.session.node, fd=scenario.session.fd,
                               secret_key=opts.secret_key)
         link = SimLink(simboard, transport) if simboard is not None else BusLink(transport)

@@ -16,13 +16,15 @@ DT = 1.0 / TICK_HZ
 class Rig:
     """Board + plant + bus; `tick(ref, mode)` runs one lockstep tick with a fresh set-point."""
 
-    def __init__(self, valve: str, channel: str, seed: int = 1, noise: bool = True, **params: float):
+    def __init__(self, valve: str, channel: str, seed: int = 1, noise: bool = True, tick_hz: int = TICK_HZ,
+                 **params: float):
         from palp_host.config import load_rig
         from palp_sim import Plant, PlantConfig
 
         self.plant = Plant(PlantConfig(valve=valve, noise=noise), load_rig(), seed=seed)
         self.bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
-        self.board = Board(SimPort(self.plant, self.bus), tick_hz=TICK_HZ)
+        self.tick_hz = tick_hz
+        self.board = Board(SimPort(self.plant, self.bus), tick_hz=tick_hz)
         if valve == "regulator":
             assert self.board.set_param("valve_type", 1.0) == 0
         for name, value in params.items():
@@ -43,7 +45,7 @@ class Rig:
 
     def step(self) -> None:
         self.board.tick()
-        self.plant.step(DT)
+        self.plant.step(1.0 / self.tick_hz)
 
     def links_um(self) -> np.ndarray:
         return np.array(list(self.board.ctl.pos_um), dtype=float)

@@ -125,3 +125,10 @@ def test_firmware_codec_matches_every_golden_vector_under_micropython(micropytho
     r = micropython.run(code=_VECTOR_CHECK, data={GOLDEN: "/golden.json"})
     assert r.returncode == 0, r.stderr
     assert f"vectors {n} ok {n}" in r.stdout, r.stdout
+
+
+def test_stm32_port_runs_scheduled_ticks_under_micropython_with_a_fake_pyb(micropython):
+    fake = ROOT / "tests" / "firmware" / "fw_fake_pyb.py"
+    r = micropython.run(file=ROOT / "tests" / "firmware" / "fw_mp_stm32_run.py", data={fake: "/lib/pyb.py"})
+    assert r.returncode == 0, r.stderr
+    assert "applied 300 sent 301 overruns 0 status 1" in r.stdout, r.stdout

@@ -7,6 +7,7 @@ import sys
 import time
 
 import sample
+
 from palp_host import topics
 from palp_host.mcaplog import LogWriter
 

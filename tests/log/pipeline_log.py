@@ -5,6 +5,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
+
 from palp_host import topics
 from palp_host.mcaplog import LogWriter
 

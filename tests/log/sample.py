@@ -6,6 +6,7 @@ from types import SimpleNamespace
 
 import can
 import numpy as np
+
 from palp_host import topics
 from palp_host.mcaplog import LogWriter
 

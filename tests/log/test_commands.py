@@ -5,8 +5,9 @@ import click
 import pytest
 import sample
 from click.testing import CliRunner
-from palp_host.commands import info, log, plot, replay
 from pipeline_log import write_pipeline_log
+
+from palp_host.commands import info, log, plot, replay
 
 
 @pytest.fixture(scope="module")

@@ -7,6 +7,7 @@ where protobuf has a repeated field (time fields are ``sec``/``nsec`` objects in
 import importlib
 
 import pytest
+
 from palp_host import foxglove_schemas as fx
 
 pb = pytest.importorskip("foxglove_schemas_protobuf")

@@ -3,8 +3,9 @@ import json
 
 import pytest
 import sample
-from palp_host import topics
 from wsclient import WsClient
+
+from palp_host import topics
 
 pytest.importorskip("foxglove")
 from palp_host.live import LiveError, LiveServer  # noqa: E402

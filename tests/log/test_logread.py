@@ -1,6 +1,7 @@
 """Reading logs: clear errors, never a traceback, for files that are not intact MCAP logs."""
 import pytest
 import sample
+
 from palp_host import topics
 from palp_host.logread import LogReadError, check_record, iter_records, read_info, validate_log
 

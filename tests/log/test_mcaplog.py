@@ -5,6 +5,7 @@ import time
 import pytest
 import sample
 from mcap.reader import make_reader
+
 from palp_host import topics
 from palp_host.logread import read_attachments, read_info, read_metadata, read_topics, validate_log
 from palp_host.mcaplog import LogError, LogWriter, encode_record, flatten

@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 import sample
+
 from palp_host import topics
 from palp_host.plot import FIGURES, PlotError, gr_response, lump_peak, make_figure, render, rms_step_deviation
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 import sample
+
 from palp_host import topics
 from palp_host.logread import LogReadError, read_attachments, read_info, validate_log
 from palp_host.recover import describe, recover

@@ -1,10 +1,11 @@
 """replay: re-running the pipeline on a log reproduces its estimates; changed parameters change them."""
 import pytest
+from pipeline_log import write_pipeline_log
+
 from palp_host import topics
 from palp_host.config import ConfigError
 from palp_host.logread import read_info, read_topics, validate_log
 from palp_host.replay import ReplayError, parse_sets, replay
-from pipeline_log import write_pipeline_log
 
 
 @pytest.fixture(scope="module")

@@ -7,6 +7,7 @@ import json
 
 import pytest
 from click.testing import CliRunner
+
 from palp_host import topics
 from palp_host.logread import read_attachments, read_info, read_metadata, validate_log
 

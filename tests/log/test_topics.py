@@ -8,6 +8,7 @@ import pytest
 import sample
 from hypothesis import given
 from hypothesis import strategies as st
+
 from palp_host import topics
 from palp_host.logread import check_record
 

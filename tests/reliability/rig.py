@@ -12,6 +12,9 @@ from dataclasses import dataclass
 
 import can
 import numpy as np
+
+from palp_fw import safety as sf
+from palp_fw.board import STATE_FAULT
 from palp_host.config import load_rig
 from palp_host.pipeline import Pipeline
 from palp_host.runner import host_surface
@@ -22,9 +25,6 @@ from palp_host.tapbus import TapBus
 from palp_protocol import frames
 from palp_protocol.transport import Transport
 from palp_sim import faults as F
-
-from palp_fw import safety as sf
-from palp_fw.board import STATE_FAULT
 
 RIG = load_rig()
 KEY = bytes(range(32))
@@ -134,7 +134,8 @@ class Rig:
 
     def in_safe_state(self) -> bool:
         b = self.board
-        return b.state == STATE_FAULT and not b.armed and b.mode == 0 and all(d == 2048 for d in b.ctl.dac)
+        safe = b.ctl.safe_dac()
+        return b.state == STATE_FAULT and not b.armed and b.mode == 0 and all(d == safe for d in b.ctl.dac)
 
 
 def scenario_with(text: str = SCENARIO, **session):
@@ -143,9 +144,9 @@ def scenario_with(text: str = SCENARIO, **session):
 
 
 def build(faults: F.FaultConfig | None = None, *, text: str = SCENARIO, secret_key: bytes | None = None,
-          host_key: bytes | None = "same", **session) -> Rig:
+          host_key: bytes | None = "same", log=None, **session) -> Rig:
     """A rig with ``faults`` installed on both sides; ``host_key="same"`` gives the host the
-    board's key."""
+    board's key. With ``log`` (a LogWriter) every CAN frame goes to it as ``run_session`` does."""
     faults = faults or F.FaultConfig()
     scenario = F.apply_to_scenario(scenario_with(text, **session), faults)
     simboard = SimBoard(scenario, RIG, channel := virtual_channel(), secret_key=secret_key)
@@ -153,7 +154,12 @@ def build(faults: F.FaultConfig | None = None, *, text: str = SCENARIO, secret_k
     raw = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
     hb = F.host_bus(raw, faults, clock=lambda: simboard.plant.t, tick_s=simboard.dt_s)
     tapped: list = []
-    transport = Transport(TapBus(hb, lambda d, m: tapped.append(d)), node=scenario.session.node,
+    def tap(direction, msg):
+        tapped.append(direction)
+        if log is not None:
+            log.write_can(int(simboard.plant.t * 1e9), direction, msg)
+
+    transport = Transport(TapBus(hb, tap), node=scenario.session.node,
                           fd=scenario.session.fd,
                           secret_key=secret_key if host_key == "same" else host_key)
     pipeline = Pipeline(RIG, scenario.pipeline, host_surface(scenario))

@@ -2,6 +2,9 @@
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from rig import KEY, SCENARIO, ST
+
+from palp_fw import codec as fw_codec
 from palp_host.cli import main as cli_main
 from palp_host.config import ConfigError, from_dict
 from palp_host.scenario import load_scenario
@@ -9,9 +12,6 @@ from palp_protocol import frames
 from palp_protocol.generated import palpation as mav
 from palp_protocol.schema import SCHEMA_HASH
 from palp_sim.faults import FaultConfig
-from rig import KEY, SCENARIO, ST
-
-from palp_fw import codec as fw_codec
 
 OTHER_HASH = SCHEMA_HASH ^ 0x5A5A5A5A
 

@@ -11,7 +11,7 @@ def test_a_rebooted_board_comes_back_disarmed_and_vented(make_rig):
     rig.session().run()
     assert rig.installed.resets, "the reset was not injected"
     b = rig.board
-    assert not b.armed and b.mode == 0 and all(d == 2048 for d in b.ctl.dac)
+    assert not b.armed and b.mode == 0 and all(d == b.ctl.safe_dac() for d in b.ctl.dac)
 
 
 def test_the_hosts_set_points_do_not_re_arm_a_rebooted_board(make_rig):

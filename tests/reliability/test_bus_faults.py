@@ -1,6 +1,6 @@
 """CAN faults between host and board: the session survives what it can, and counts what it lost."""
 import pytest
-from rig import with_faults
+from rig import ST, with_faults
 
 START = 0.35  # after arm and tare: the faults hit the running loop
 
@@ -33,17 +33,32 @@ def test_delayed_frames_keep_the_loop_running(make_rig):
     assert not rig.board.safety.latched
 
 
-def test_board_bus_off_shorter_than_the_watchdog_is_ridden_through(make_rig):
-    rig, s = _run(make_rig, with_faults(board_bus=dict(bus_off_at_s=0.4, bus_off_for_s=0.010)))
+def test_board_bus_off_shorter_than_3_periods_is_ridden_through(make_rig):
+    rig, s = _run(make_rig, with_faults(board_bus=dict(bus_off_at_s=0.4, bus_off_for_s=0.002)))
     assert s["ok"], s["error"]
     assert rig.installed.board_bus.counters["bus_off_tx"] > 0
     assert not rig.board.safety.latched
 
 
+def test_board_bus_off_of_10_ms_ends_the_session_and_leaves_the_board_safe(make_rig):
+    rig, s = _run(make_rig, with_faults(board_bus=dict(bus_off_at_s=0.4, bus_off_for_s=0.010)))
+    assert not s["ok"] and "offline" in s["error"]
+    # the host stops streaming once the board is offline, and its DISARM is sent while the board
+    # is still off the bus: the watchdog is what makes the board safe here
+    assert rig.in_safe_state()
+
+
 def test_board_bus_off_longer_than_the_watchdog_trips_it(make_rig):
     rig, s = _run(make_rig, with_faults(board_bus=dict(bus_off_at_s=0.4, bus_off_for_s=0.050)))
-    assert rig.board.safety.latched
+    assert rig.board.safety.latched & ST.ST_WATCHDOG
     assert rig.in_safe_state()
+    assert not s["ok"] and "offline" in s["error"]
+
+
+def test_lost_set_points_trip_the_watchdog_and_the_host_hears_why(make_rig):
+    rig, s = _run(make_rig, with_faults(host_bus=dict(drop_rate=1.0, directions="tx", start_s=0.4, stop_s=0.45)))
+    assert rig.board.safety.latched & ST.ST_WATCHDOG
+    assert any("watchdog" in f["text"] for f in s["faults"] if f["source"] == "board"), s["faults"]
 
 
 @pytest.mark.xfail(strict=True, reason="session.Session._note_time unwraps board time modulo 2^30 us by adding "

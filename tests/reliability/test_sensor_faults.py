@@ -66,3 +66,11 @@ def test_pressure_sensor_stuck_mid_scale_latches_a_sensor_fault(make_rig):
 def test_the_host_names_the_fault_code(make_rig):
     _, s = _run(make_rig, with_faults(encoder_jump_at_s=AT_S, encoder_jump_link=2))
     assert "sensor" in fault_codes(s)
+
+
+@pytest.mark.xfail(strict=True, reason="Session records a board PALP_FAULT as an event and runs on: the summary "
+                   "says ok while the board sits latched in its safe state; a latched board fault should end "
+                   "the session (error naming the fault) like a lost board does")
+def test_a_latched_board_fault_ends_the_session(make_rig):
+    _, s = _run(make_rig, with_faults(encoder_jump_at_s=AT_S, encoder_jump_link=2))
+    assert not s["ok"] and "sensor" in (s["error"] or "")

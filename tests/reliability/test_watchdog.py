@@ -3,8 +3,9 @@
 "Host killed mid-session" is this case: the set-points stop and nothing else arrives.
 """
 import can
-from palp_protocol.generated import palpation as mav
 from rig import ST
+
+from palp_protocol.generated import palpation as mav
 
 WATCHDOG_S = 0.020
 

@@ -1,8 +1,9 @@
 """Shared fixtures for the plant's tests."""
 from __future__ import annotations
 
-import palp_sim
 import pytest
+
+import palp_sim
 from palp_host.config import load_rig
 
 

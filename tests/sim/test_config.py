@@ -4,6 +4,7 @@ from __future__ import annotations
 import tomllib
 
 import pytest
+
 from palp_host.config import ConfigError, from_dict
 from palp_sim import FingerConfig, PlantConfig
 

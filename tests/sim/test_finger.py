@@ -2,8 +2,9 @@
 from __future__ import annotations
 
 import numpy as np
-import palp_sim
 import pytest
+
+import palp_sim
 from palp_sim.config import FingerConfig, FingerSegment
 
 from .conftest import ground_cfg

@@ -4,9 +4,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import palp_sim
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+import palp_sim
 from palp_sim.geometry import leg_lengths, link_jacobian, matrix_rpy, rpy_matrix
 
 from .conftest import quiet_cfg

@@ -5,9 +5,10 @@ import json
 import math
 
 import numpy as np
-import palp_data
 import pytest
 import trimesh
+
+import palp_data
 from palp_tools import make_meshes
 
 

@@ -4,10 +4,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import palp_sim
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+import palp_sim
 from palp_sim.config import FingerConfig, FingerSegment
 from palp_sim.geometry import rpy_matrix
 
@@ -275,19 +276,37 @@ def test_finger_load_compresses_the_air_springs_as_jt_k_j_predicts(rig):
     assert np.allclose(t.link_mm - t0.link_mm, J @ t.pose, atol=0.01 * abs(expect[2]))
 
 
-@settings(max_examples=8, deadline=None)
+@settings(max_examples=20, deadline=None)
 @given(st.lists(st.lists(st.integers(0, 4095), min_size=6, max_size=6), min_size=4, max_size=4),
        st.sampled_from(["servo", "regulator"]))
 def test_any_valve_sequence_keeps_the_state_finite_and_physical(rig, commands, valve):
-    # bang-bang commands drive the rods into their end stops: the integrator must stay stable
+    # bang-bang commands drive rods into their stops within 150 ms: the integrator must
+    # stay stable, or the plant must stop with PlantError (joint limits) - never garbage
     plant = palp_sim.Plant(palp_sim.PlantConfig(valve=valve), rig, seed=1)
-    for cmd in commands:
-        plant.write_valves(cmd)
-        for _ in range(150):
+    try:
+        for cmd in commands:
+            plant.write_valves(cmd)
+            for _ in range(150):
+                plant.step(0.001)
+            t = plant.truth()
+            assert np.all(np.isfinite(t.pose)) and np.all(np.isfinite(t.velocity))
+            # end stops hold: < 1 mm into a 100 N/mm stop even when rods fight each other
+            assert np.all(t.link_mm > -1.0) and np.all(t.link_mm < 51.0)
+            # still the upright assembly mode: above the base, platform normal within 60° of vertical
+            # (large twists about z are reachable: the tangential legs give ~22 mm of ℓ per rad)
+            assert t.pose[2] > -60.0
+            assert rpy_matrix(*t.pose[3:])[2, 2] > 0.5
+            p = np.concatenate([t.p1_kpa, t.p2_kpa])
+            assert np.all(p > -plant.patm) and np.all(p < 1000.0)
+    except palp_sim.PlantError as exc:
+        assert "beyond the joints' 75° limit" in str(exc)
+
+
+def test_slamming_the_platform_over_stops_at_the_joint_limits(rig):
+    # five rods retracting at full flow tip the 0.3 kg platform past what its joints allow;
+    # unchecked, it would pass a singularity and flip into another assembly mode
+    plant = palp_sim.Plant(palp_sim.PlantConfig(), rig, seed=1)
+    plant.write_valves([0, 0, 0, 0, 0, 2048])
+    with pytest.raises(palp_sim.PlantError, match=r"leg \d is 7\d° from the (base|platform) normal"):
+        for _ in range(500):
             plant.step(0.001)
-        t = plant.truth()
-        assert np.all(np.isfinite(t.pose)) and np.all(np.isfinite(t.velocity))
-        # end stops hold: < 1 mm into a 100 N/mm stop even when rods fight each other at the limits
-        assert np.all(t.link_mm > -1.0) and np.all(t.link_mm < 51.0)
-        p = np.concatenate([t.p1_kpa, t.p2_kpa])
-        assert np.all(p > -plant.patm) and np.all(p < 1000.0)

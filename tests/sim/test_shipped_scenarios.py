@@ -4,8 +4,9 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-import palp_data
 import pytest
+
+import palp_data
 from palp_host.config import from_dict
 from palp_sim import FingerConfig, PlantConfig
 from palp_sim.finger import VirtualFinger

@@ -4,9 +4,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import palp_sim
 from hypothesis import given
 from hypothesis import strategies as st
+
+import palp_sim
 from palp_sim.pneumatics import Orifice, chamber_flow, flow_coefficient, pressure_gain
 
 from .conftest import quiet_cfg

@@ -4,6 +4,6 @@ Rig physics, valves, sensors in raw counts, a virtual finger and tissue-model su
 simulated board (``palp_host.simboard``, ``palp_fw.ports.sim``) uses it; host algorithms never do.
 """
 from .config import FingerConfig, FingerSegment, PlantConfig
-from .plant import Plant, Truth
+from .plant import Plant, PlantError, Truth
 
-__all__ = ["Plant", "PlantConfig", "FingerConfig", "FingerSegment", "Truth"]
+__all__ = ["Plant", "PlantError", "PlantConfig", "FingerConfig", "FingerSegment", "Truth"]

@@ -72,6 +72,10 @@ class PlantConfig:
     end_stop_n_s_per_mm: float = 0.1
     """End-stop contact damping, N·s/mm (acts only while in the stop)."""
 
+    joint_limit_deg: float = 75.0
+    """Largest angle between a leg and the base or platform normal that the joints allow, deg (46° at
+    home); beyond it ``step`` raises PlantError instead of simulating an impossible mechanism."""
+
     sonic_conductance_dm3_s_bar: float = 0.2
     """ISO 6358 sonic conductance C of one fully open metering edge, dm³/(s·bar) (50 l/min class)."""
     critical_ratio: float = 0.3
@@ -142,6 +146,7 @@ class PlantConfig:
         require_range(where, "stribeck_velocity_mm_s", self.stribeck_velocity_mm_s, 1e-3, 1e3)
         require_range(where, "friction_velocity_mm_s", self.friction_velocity_mm_s, 1e-3, 1e3)
         require_range(where, "end_stop_n_per_mm", self.end_stop_n_per_mm, 0.1, 1e3)
+        require_range(where, "joint_limit_deg", self.joint_limit_deg, 50.0, 89.0)
         require_range(where, "sonic_conductance_dm3_s_bar", self.sonic_conductance_dm3_s_bar, 1e-4, 10.0)
         require_range(where, "regulator_conductance_dm3_s_bar", self.regulator_conductance_dm3_s_bar, 1e-4, 10.0)
         require_range(where, "critical_ratio", self.critical_ratio, 0.0, 0.95)

@@ -50,7 +50,9 @@ class BusFaults:
     bus_off_at_s: float | None = None
     bus_off_for_s: float = 0.0
     start_s: float = 0.0
-    """Drops, delays, duplicates and reordering act from this time on (bus-off has its own window)."""
+    """Drops, delays, duplicates and reordering act from this time on (bus-off has its own window)..."""
+    stop_s: float | None = None
+    """...until this time (unset: to the end)."""
     directions: str = "both"
     """Which way the faults act: "tx" (frames this side sends), "rx" (frames it receives) or "both"."""
 
@@ -60,6 +62,8 @@ class BusFaults:
         require_range(where, "delay_ticks", self.delay_ticks, 0, 100_000)
         require_range(where, "bus_off_for_s", self.bus_off_for_s, 0.0, 24 * 3600.0)
         require_range(where, "start_s", self.start_s, 0.0)
+        if self.stop_s is not None:
+            require_range(where, "stop_s", self.stop_s, self.start_s)
         if self.bus_off_at_s is not None:
             require_range(where, "bus_off_at_s", self.bus_off_at_s, 0.0)
         if self.directions not in DIRECTIONS:
@@ -145,7 +149,10 @@ class FaultyBus:
     # ----------------------------------------------------------------- helpers
     def _acts(self, direction: str) -> bool:
         d = self.faults.directions
-        return (d == "both" or d == direction) and self.clock() >= self.faults.start_s
+        if not (d == "both" or d == direction):
+            return False
+        t = self.clock()
+        return t >= self.faults.start_s and (self.faults.stop_s is None or t < self.faults.stop_s)
 
     def bus_off(self) -> bool:
         f = self.faults

@@ -26,6 +26,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+
 from palp_host.config import RigConfig
 
 from .config import FingerConfig, PlantConfig
@@ -66,6 +67,10 @@ class Truth:
     @property
     def h(self) -> np.ndarray:
         return self.pose
+
+
+class PlantError(RuntimeError):
+    """The simulated rig left its physical range (the real one would be stopped by its hardware)."""
 
 
 class Plant:
@@ -150,7 +155,8 @@ class Plant:
             cfg.coulomb_n, cfg.viscous_n_s_per_mm, 1.0 / cfg.friction_velocity_mm_s,
             cfg.stribeck_n, cfg.stribeck_velocity_mm_s, cfg.end_stop_n_per_mm, cfg.end_stop_n_s_per_mm,
             self.stroke, self.L0, self.gain, self.n, self.V1_0, self.V2_0, o.b, o.r_lam, o.slope_lam,
-            self.servo, self.kC, self.kL, self.kR, self.rod_set, 1.0 / cfg.regulator_band_kpa)
+            self.servo, self.kC, self.kL, self.kR, self.rod_set, 1.0 / cfg.regulator_band_kpa,
+            math.cos(math.radians(cfg.joint_limit_deg)))
         self._balance_at_home()
         self._ft_zero = None
         if cfg.ft_fitted and cfg.ft_tare:
@@ -343,7 +349,7 @@ class Plant:
         vx, vy, vz = v
         wx, wy, wz = w
         (patm, ps, A1, A2, A1e, A2e, fc, fv, inv_vs, fs, vst, kst, cst, stroke, L0, gain, n, V10, V20,
-         b, r_lam, slope, servo, kC, kL, kR, rod_set, iband) = self._consts
+         b, r_lam, slope, servo, kC, kL, kR, rod_set, iband, cos_lim) = self._consts
         u, sp, pilot = self.u, self.spool, self.pilot
         p1, p2, ell_out = self.p1, self.p2, self.ell
         V1p, V2p = self._V1p, self._V2p
@@ -371,6 +377,8 @@ class Plant:
             L = _sqrt(dx * dx + dy * dy + dz * dz)
             iL = 1.0 / L
             ux, uy, uz = dx * iL, dy * iL, dz * iL
+            if uz < cos_lim or ux * r02 + uy * r12 + uz * r22 < cos_lim:
+                self._joint_limit(i, uz, ux * r02 + uy * r12 + uz * r22)
             ell = L - L0
             ell_out[i] = ell
             # J row of this leg about the centre of mass: [u, r × u]; ℓ̇ = u·v + (r × u)·ω
@@ -517,6 +525,15 @@ class Plant:
         self._steps += 1
         if self._steps % 2000 == 0:
             self._orthonormalize()
+
+    def _joint_limit(self, i: int, cos_base: float, cos_plat: float) -> None:
+        lim = self.cfg.joint_limit_deg
+        a_b = math.degrees(math.acos(max(-1.0, min(1.0, cos_base))))
+        a_p = math.degrees(math.acos(max(-1.0, min(1.0, cos_plat))))
+        raise PlantError(
+            f"t = {self.t:.3f} s: leg {i} is {max(a_b, a_p):.0f}° from the {'base' if a_b > a_p else 'platform'} "
+            f"normal, beyond the joints' {lim:.0f}° limit: the valve commands drove the platform out of its "
+            f"workspace (a real rig would hit its mechanical limits here)")
 
     def _contact(self, h: float) -> tuple[float, float, float]:
         """Pad–model contact: penalty along the normal + stick/slip friction. Returns the force ON

@@ -11,6 +11,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+
 from palp_host.config import ConfigError
 
 FAR_MM = 1e9

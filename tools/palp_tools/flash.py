@@ -171,6 +171,7 @@ def wait_heartbeat(interface: str, channel: str | None, node: int, fd: bool, tim
                    bus=None, clock=time.monotonic) -> float:
     """Block until node's first PALP_HEARTBEAT arrives; returns seconds waited."""
     import can
+
     from palp_protocol.generated import palpation as mav
     from palp_protocol.transport import Transport
 

@@ -21,9 +21,9 @@ def format_table(res: dict) -> str:
         lines.append((r["metric"], str(r["paper"]), palp, str(r["target"]), met))
     widths = [max(len(h), *(len(x[i]) for x in lines)) if lines else len(h) for i, h in enumerate(head)]
     out = [f"{res['paper']}: {res['title']}" + ("  [quick]" if res.get("quick") else "")]
-    out.append("  ".join(h.ljust(w) for h, w in zip(head, widths)))
+    out.append("  ".join(h.ljust(w) for h, w in zip(head, widths, strict=False)))
     out.append("  ".join("-" * w for w in widths))
-    out += ["  ".join(c.ljust(w) for c, w in zip(x, widths)) for x in lines]
+    out += ["  ".join(c.ljust(w) for c, w in zip(x, widths, strict=False)) for x in lines]
     out += [f"figure: {f}" for f in res["figures"]]
     out.append(f"wall time {res.get('wall_s', '?')} s; logs: {', '.join(res['logs'])}")
     return "\n".join(out)

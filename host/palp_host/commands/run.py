@@ -52,7 +52,7 @@ def format_summary(s: dict) -> str:
         lines.append(f"  host cycle compute: median {c['median_us']:.0f} us, p99 {c['p99_us']:.0f} us, "
                      f"max {c['max_us']:.0f} us")
     if fr:
-        lines.append("  frames: " + ", ".join(f"{k} {v}" for k, v in fr.items()))
+        lines.append("  frames: " + ", ".join(f"{k} {v}" for k, v in fr.items() if v))
     lines.append(f"  contact {100 * s['contact_fraction']:.1f} % of cycles")
     if s.get("mean_k_target_n_per_mm") is not None:
         lines.append(f"  stiffness in contact: target {s['mean_k_target_n_per_mm']:.3f} N/mm, "
@@ -109,7 +109,8 @@ def command(sim, scenario_path, duration, rate, seed, log_path, no_log, live, pa
                       pace=pace, interface=interface, channel=channel, bitrate=bitrate, fd=fd,
                       data_bitrate=data_bitrate)
     try:
-        summary = run_session(opts, status=_status_printer(not quiet and not as_json))
+        summary = run_session(opts, status=_status_printer(not quiet and not as_json),
+                              notify=lambda text: click.echo(text, err=True))
     except (ConfigError, BusError, MeshError, LogError, LiveError) as exc:
         raise click.ClickException(str(exc)) from None
     if not quiet and not as_json and sys.stderr.isatty():

@@ -165,7 +165,7 @@ def steady_value(x: np.ndarray) -> dict:
 def told_apart(levels: list[dict], sigmas: float = 2.0) -> bool:
     """Stiffness levels (each ``steady_value``) are told apart when consecutive medians differ by
     more than ``sigmas`` × the larger of their standard deviations, in the right order."""
-    for lo, hi in zip(levels, levels[1:]):
+    for lo, hi in zip(levels, levels[1:], strict=False):
         if not (hi["median"] - lo["median"] > sigmas * max(lo["std"], hi["std"])):
             return False
     return True
@@ -186,4 +186,4 @@ def segments(mask: np.ndarray, min_len: int = 1) -> list[tuple[int, int]]:
     m = np.asarray(mask, bool).astype(np.int8)
     d = np.diff(np.concatenate(([0], m, [0])))
     starts, stops = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
-    return [(int(a), int(b)) for a, b in zip(starts, stops) if b - a >= min_len]
+    return [(int(a), int(b)) for a, b in zip(starts, stops, strict=False) if b - a >= min_len]

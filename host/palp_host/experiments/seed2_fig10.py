@@ -71,7 +71,7 @@ def draw(runs: list, out: Path) -> str:
     panels = [("(a) 0.01 N/mm", [0.01]), ("(b) 0.01 / 0.02 / 0.03 N/mm", [0.01, 0.02, 0.03]),
               ("(c) 0.03 vs 0.15 N/mm", [0.03, 0.15])]
     by_k = {k: (s, st) for k, s, st in runs}
-    for ax, (title, ks) in zip(axes, panels):
+    for ax, (title, ks) in zip(axes, panels, strict=False):
         for i, k in enumerate(ks):
             if k not in by_k:
                 continue

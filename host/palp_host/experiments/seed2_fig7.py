@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from palp_host.experiments import common, metrics, seed2_common
+from palp_host.experiments import common, seed2_common
 from palp_host.experiments.base import Experiment, result, row
 
 FORCE_N = 1.2
@@ -51,7 +51,7 @@ start_mm = [{start[0]:.2f}, {start[1]:.2f}, {start[2]:.2f}]
 approach_speed_mm_s = 100.0
 touch_speed_mm_s = 30.0
 """
-    for p, n in zip(pts, normals):
+    for p, n in zip(pts, normals, strict=False):
         text += f"""
 [[finger.script]]
 kind = "press"
@@ -102,11 +102,11 @@ def summarise(points: list[dict]) -> dict:
 def draw(runs: dict, pts: np.ndarray, out: Path) -> str:
     plt = common.figure()
     fig, axes = plt.subplots(1, len(runs), figsize=(5.2 * len(runs), 4.2), squeeze=False)
-    for ax, (sensing, (s, points, summ)) in zip(axes[0], runs.items()):
+    for ax, (sensing, (s, points, summ)) in zip(axes[0], runs.items(), strict=False):
         fx = np.array([[p["x_file_mm"], p["y_file_mm"]] for p in points])
         e = np.array([p["median_error_mm"] for p in points])
         sc = ax.scatter(fx[:, 0], fx[:, 1], c=e, cmap="viridis", s=120, vmin=0, vmax=max(1.0, np.nanmax(e)))
-        for (x, y), v in zip(fx, e):
+        for (x, y), v in zip(fx, e, strict=False):
             ax.annotate(f"{v:.2f}", (x, y), fontsize=6, ha="center", va="center", color="w")
         ax.plot([40], [50], "r^", ms=9, label="F/T sensor (40, 50)")
         det = s.point_mm[np.isfinite(s.point_mm[:, 0])]

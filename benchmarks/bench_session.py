@@ -1,0 +1,58 @@
+"""Closed-loop simulated session: real-time factor and host-loop compute with logging off and on,
+plus the CAN bus load of the configuration (issue #8).
+
+Figures:
+- ``log_off`` / ``log_on``: a lockstep ``runner.run_session`` of the default scenario (firmware
+  on the sim port + plant + host pipeline over the virtual bus), without and with the MCAP log:
+  ``realtime_factor`` (simulated s per wall s; target > 1, DESIGN.md), host-cycle compute
+  ``median_us`` / ``p99_us`` (target on a 20k mesh: ≤ 200 / ≤ 500 µs; this scenario uses the
+  analytic sphere), ``deadline_misses``.
+- ``bus_load_pct``: palp_protocol.budget for 6 links both ways, FD 1M/5M at 1 kHz (target ≤ 40 %)
+  and classic 1M at 200 Hz (target ≤ 50 %).
+
+Timings are wall clock on a shared machine; p99 is noisy.
+
+    python benchmarks/bench_session.py [--quick]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+from pathlib import Path
+
+
+def _session(duration_s: float, log: bool) -> dict:
+    from palp_host.runner import RunOptions, run_session
+
+    with tempfile.TemporaryDirectory() as d:
+        opts = RunOptions(sim=True, duration=duration_s, log_path=Path(d) / "bench.mcap" if log else None)
+        s = run_session(opts)
+    if not s["ok"]:
+        raise RuntimeError(f"session failed: {s['error']}")
+    c = s["compute"]
+    return {"simulated_s": s["simulated_s"], "wall_s": s["wall_s"], "realtime_factor": s["realtime_factor"],
+            "cycles": s["cycles"], "median_us": round(c["median_us"], 1), "p99_us": round(c["p99_us"], 1),
+            "deadline_misses": s["deadline_misses"]}
+
+
+def bus_loads() -> dict:
+    from palp_protocol.budget import bus_load
+
+    fd = bus_load(1000.0, fd=True, bitrate=1e6, data_bitrate=5e6)
+    classic = bus_load(200.0, fd=False, bitrate=1e6)
+    return {"fd_1k_1M_5M_pct": fd["load_pct"], "fd_target_pct": 40.0,
+            "classic_200_1M_pct": classic["load_pct"], "classic_target_pct": 50.0}
+
+
+def run(quick: bool) -> dict:
+    duration = 1.5 if quick else 6.0
+    return {"log_off": _session(duration, log=False), "log_on": _session(duration, log=True),
+            "bus_load": bus_loads(), "target_realtime_factor": 1.0}
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="short sessions (seconds)")
+    args = ap.parse_args()
+    print(json.dumps(run(args.quick), indent=1))

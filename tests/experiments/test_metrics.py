@@ -1,0 +1,149 @@
+"""The experiments' metric functions, on synthetic signals with known answers."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from palp_host.experiments import metrics
+
+T = np.arange(0.0, 3.0, 0.001)
+
+
+def test_reference_model_step_settles_at_the_target():
+    y = metrics.reference_model_step(T, 0.2, 1.0, 11.0)
+    assert y[-1] == pytest.approx(11.0, abs=1e-3)
+
+
+def test_reference_model_step_holds_before_the_step():
+    y = metrics.reference_model_step(T, 0.2, 1.0, 11.0)
+    assert np.all(y[T <= 0.2] == 1.0)
+
+
+def _rk4_step_response(t_end: float, dt: float = 1e-4) -> tuple[np.ndarray, np.ndarray]:
+    """y''' + 38 y'' + 410 y' + 1400 y = 1400 (Eq. 5), integrated independently by RK4."""
+    def f(x):
+        return np.array([x[1], x[2], 1400.0 - 1400.0 * x[0] - 410.0 * x[1] - 38.0 * x[2]])
+    x, ts, ys = np.zeros(3), [0.0], [0.0]
+    for i in range(int(round(t_end / dt))):
+        k1 = f(x)
+        k2 = f(x + 0.5 * dt * k1)
+        k3 = f(x + 0.5 * dt * k2)
+        k4 = f(x + dt * k3)
+        x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        ts.append((i + 1) * dt)
+        ys.append(x[0])
+    return np.array(ts), np.array(ys)
+
+
+def test_reference_model_step_solves_eq5():
+    ts, ys = _rk4_step_response(1.0)
+    t = np.arange(0.0, 1.0, 0.01)
+    y = metrics.reference_model_step(t, 0.0, 0.0, 1.0)
+    assert np.max(np.abs(y - np.interp(t, ts, ys))) < 1e-6
+
+
+def test_step_metrics_of_the_model_itself_are_zero():
+    y = metrics.reference_model_step(T, 0.2, 0.0, 10.0)
+    m = metrics.step_metrics(y, y, 0.0, 10.0)
+    assert m["rms_pct"] == 0.0
+
+
+def test_step_metrics_rms_is_in_percent_of_the_step():
+    y = metrics.reference_model_step(T, 0.2, 0.0, 10.0)
+    m = metrics.step_metrics(y + 0.5, y, 0.0, 10.0)
+    assert m["rms_pct"] == pytest.approx(5.0)
+
+
+def test_step_metrics_overshoot_measures_beyond_the_target():
+    y = np.concatenate((np.linspace(0, 10.4, 100), np.full(100, 10.0)))
+    assert metrics.step_metrics(y, y, 0.0, 10.0)["overshoot_pct"] == pytest.approx(4.0)
+
+
+def test_step_metrics_overshoot_of_a_downward_step():
+    y = np.concatenate((np.linspace(0, -10.4, 100), np.full(100, -10.0)))
+    assert metrics.step_metrics(y, y, 0.0, -10.0)["overshoot_pct"] == pytest.approx(4.0)
+
+
+def test_step_metrics_reject_a_zero_step():
+    with pytest.raises(ValueError, match="non-zero"):
+        metrics.step_metrics(np.zeros(3), np.zeros(3), 1.0, 1.0)
+
+
+def test_error_stats_max_and_rms_of_distances():
+    est = np.array([[3.0, 4.0, 0.0], [0.0, 0.0, 0.0]])
+    m = metrics.error_stats(est, np.zeros((2, 3)))
+    assert (m["max"], m["rms"]) == (5.0, pytest.approx(math.sqrt(12.5)))
+
+
+def test_error_stats_skip_rows_with_nan():
+    est = np.array([[1.0, 0.0, 0.0], [np.nan, 0.0, 0.0]])
+    assert metrics.error_stats(est, np.zeros((2, 3)))["n"] == 1
+
+
+def test_best_lag_finds_a_known_delay():
+    t = np.arange(0, 4, 0.001)
+    model = np.sin(2 * np.pi * 0.5 * t)
+    realized = np.sin(2 * np.pi * 0.5 * (t - 0.15))
+    assert metrics.best_lag(t, realized, model, max_lag_s=0.5) == pytest.approx(0.15, abs=0.002)
+
+
+def test_relative_error_of_a_ten_percent_bias():
+    m = metrics.relative_error(np.full(10, 1.1), np.ones(10))
+    assert m["mean_pct"] == pytest.approx(10.0)
+
+
+def test_contrast_is_difference_over_noise():
+    rng = np.random.default_rng(0)
+    hi, lo = 0.6 + 0.01 * rng.standard_normal(5000), 0.5 + 0.01 * rng.standard_normal(5000)
+    assert metrics.contrast(hi, lo)["contrast"] == pytest.approx(10.0, rel=0.05)
+
+
+@settings(max_examples=30, deadline=None)
+@given(amp=st.floats(0.01, 10.0), phase=st.floats(-3.0, 3.0), f=st.floats(0.1, 5.0), mean=st.floats(-5, 5))
+def test_sine_fit_recovers_amplitude_and_phase(amp, phase, f, mean):
+    t = np.arange(0.0, 2.0 / f, 0.002)
+    x = mean + amp * np.sin(2 * np.pi * f * t + phase)
+    m = metrics.sine_fit(t, x, f)
+    assert m["amplitude"] == pytest.approx(amp, rel=1e-6)
+    assert metrics.wrap_phase(m["phase_rad"] - phase) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_minus_3db_frequency_interpolates_between_points():
+    f = [0.1, 1.0, 10.0]
+    g = [1.0, 1.0 / math.sqrt(2.0) + 0.1, 1.0 / math.sqrt(2.0) - 0.1]
+    assert metrics.minus_3db_frequency(f, g) == pytest.approx(math.sqrt(10.0))
+
+
+def test_minus_3db_frequency_is_nan_when_never_reached():
+    assert math.isnan(metrics.minus_3db_frequency([0.1, 1.0], [1.0, 0.9]))
+
+
+def test_told_apart_needs_gaps_above_the_noise():
+    a, b = {"median": 0.01, "std": 0.001}, {"median": 0.02, "std": 0.001}
+    assert metrics.told_apart([a, b])
+
+
+def test_not_told_apart_when_noise_swamps_the_gap():
+    a, b = {"median": 0.01, "std": 0.008}, {"median": 0.02, "std": 0.008}
+    assert not metrics.told_apart([a, b])
+
+
+def test_peak_over_reports_the_peak_and_its_offset():
+    x = np.linspace(-20, 20, 401)
+    k = 0.03 + 0.12 * np.exp(-((x - 2.0) ** 2) / 10.0)
+    p = metrics.peak_over(x, k, 0.0, 15.0)
+    assert (p["peak"], p["position_error_mm"]) == (pytest.approx(0.15), pytest.approx(2.0))
+
+
+def test_segments_finds_runs():
+    assert metrics.segments(np.array([0, 1, 1, 0, 1, 1, 1, 0], bool), min_len=2) == [(1, 3), (4, 7)]
+
+
+def test_moving_median_removes_a_spike():
+    x = np.ones(21)
+    x[10] = 100.0
+    assert metrics.moving_median(x, 5)[10] == 1.0

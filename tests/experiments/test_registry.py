@@ -1,0 +1,103 @@
+"""The experiment registry, the scenarios each experiment builds, and the commands."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from palp_host.commands.experiment import command as experiment_command
+from palp_host.experiments import EXPERIMENTS, ExperimentError, get
+from palp_host.scenario import load_scenario
+
+ISSUE_8 = {"seed1-fig8", "seed1-fig9", "seed1-fig11", "seed1-fig12",
+           "seed2-fig7", "seed2-fig10", "seed2-fig11", "seed2-fig12"}
+
+
+def test_registry_holds_every_experiment_of_issue_8():
+    assert set(EXPERIMENTS) == ISSUE_8
+
+
+def test_unknown_experiment_names_the_known_ones():
+    with pytest.raises(ExperimentError, match="seed1-fig8"):
+        get("seed3-fig1")
+
+
+def _scenarios():
+    from palp_host.experiments import (seed1_fig8, seed1_fig9, seed1_fig11, seed2_fig7, seed2_fig10,
+                                       seed2_fig11, seed2_fig12)
+    from palp_host.experiments.seed1_compliance import scenario as trip_scenario
+
+    pts, normals = seed2_fig7.chosen_points(True)
+    yield "seed1-fig8", seed1_fig8.scenario(True)
+    yield "seed1-fig9", seed1_fig9.scenario(False)
+    yield "seed1-fig11", trip_scenario(seed1_fig11.TRIP, False)
+    yield "seed2-fig7", seed2_fig7.scenario("sensorless", pts, normals)
+    yield "seed2-fig10", seed2_fig10.scenario(0.01, False)
+    yield "seed2-fig11", seed2_fig11.scenario(seed2_fig11.plan_times(seed2_fig11.FULL_PLAN))
+    yield "seed2-fig12", seed2_fig12.scenario(seed2_fig12.CASES[2], False)
+
+
+@pytest.mark.parametrize("name,text", list(_scenarios()), ids=[n for n, _ in _scenarios()])
+def test_experiment_scenarios_load(name, text):
+    sc = load_scenario(text=text)
+    assert sc.session.duration_s > 0
+
+
+@pytest.mark.parametrize("name,text", list(_scenarios()), ids=[n for n, _ in _scenarios()])
+def test_experiment_scenarios_keep_noise_on(name, text):
+    sc = load_scenario(text=text)
+    assert sc.plant.get("noise", True) is True
+
+
+def test_seed2_scenarios_use_the_regulator_and_seed1_the_servo_valve():
+    valves = {n: load_scenario(text=t).plant["valve"] for n, t in _scenarios()}
+    assert {n: v for n, v in valves.items()} == {n: ("servo" if n.startswith("seed1") else "regulator") for n in valves}
+
+
+def test_lattice_points_sit_on_the_placed_mesh():
+    from palp_host.experiments import seed2_common
+    from palp_host.meshio import load_mesh
+    import palp_data
+
+    mesh = load_mesh(palp_data.path("meshes", "breast.stl"))
+    mesh.apply_translation(seed2_common.MESH_OFFSET_MM)
+    pts, _ = seed2_common.lattice()
+    origins = pts + np.array([0.0, 0.0, 100.0])
+    locs, idx, _ = mesh.ray.intersects_location(origins, np.tile([0.0, 0.0, -1.0], (len(pts), 1)),
+                                                multiple_hits=False)
+    top_z = np.full(len(pts), np.nan)
+    top_z[idx] = locs[:, 2]
+    assert float(np.max(np.abs(top_z - pts[:, 2]))) < 0.5
+
+
+def test_quick_lattice_keeps_the_papers_named_points():
+    from palp_host.experiments import seed2_common, seed2_fig7
+
+    pts, _ = seed2_fig7.chosen_points(True)
+    assert sorted(seed2_common.file_xy(p) for p in pts) == sorted(seed2_fig7.NAMED)
+
+
+def test_sinusoid_plan_starts_and_ends_each_frequency_at_the_low_stiffness():
+    from palp_host.experiments import seed2_fig11 as e
+
+    plan = e.plan_times(e.FULL_PLAN)
+    for _f, a, b in plan:
+        assert e.k_ref(plan, a) == pytest.approx(e.K_LO)
+        assert e.k_ref(plan, b - 1e-9) == pytest.approx(e.K_LO, abs=1e-6)
+
+
+def test_experiment_list_names_every_experiment():
+    r = CliRunner().invoke(experiment_command, ["list"])
+    assert r.exit_code == 0 and all(n in r.output for n in ISSUE_8)
+
+
+def test_experiment_list_json():
+    r = CliRunner().invoke(experiment_command, ["list", "--json"])
+    assert {e["name"] for e in json.loads(r.output)} == ISSUE_8
+
+
+def test_experiment_run_unknown_name_is_a_usage_error():
+    r = CliRunner().invoke(experiment_command, ["run", "nope"])
+    assert r.exit_code == 2 and "unknown experiment" in r.output
