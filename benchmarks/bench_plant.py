@@ -30,23 +30,32 @@ def _case(valve: str, surface, script, seconds: float, substep_s: float | None =
     plant.finger.start(0.0)
     enc, pres, valves = [0] * 6, [0] * 12, [2048] * 6
     q = rig.sensors.encoder_mm_per_count
+    kpa = rig.sensors.pressure_full_scale_kpa / 4095
+    A1, A2 = rig.cylinder.head_area_mm2 * 1e-3, rig.cylinder.rod_area_mm2 * 1e-3
+    t0 = plant.truth()
+    hold, p2_hold = t0.link_force_n.copy(), t0.p2_kpa.copy()
     prev = None
     steps = int(round(seconds * 1000))
-    t_plant = t_io = 0.0
-    c_plant = 0.0
-    for _ in range(steps):
+    chunk = 250
+    t_plant = t_io = c_plant = 0.0
+    best_chunk = float("inf")
+    t_chunk = 0.0
+    for k in range(steps):
         s0 = time.perf_counter()
         plant.read_encoders(enc)
         plant.read_pressures(pres)
         t_io += time.perf_counter() - s0
+        # stand-in for the firmware, from the counts only: a force loop on p1·A1 − p2·A2 under a
+        # soft position loop (a plain position loop on a servo valve limit-cycles on this plant)
         ell = [e * q for e in enc]
-        if prev is None:
-            prev = ell
+        prev = ell if prev is None else prev
         for i in range(6):
+            f_ref = hold[i] + 0.3 * (25.0 - ell[i]) - 0.01 * (ell[i] - prev[i]) / 0.001
             if valve == "servo":
-                c = 2048 + 150.0 * (25.0 - ell[i]) - 6.0 * (ell[i] - prev[i]) / 0.001
+                f = pres[i] * kpa * A1 - pres[6 + i] * kpa * A2
+                c = 2048 + 26.0 * (f_ref - f)
             else:
-                c = valves[i] + 2.0 * (25.0 - ell[i]) * 40.0 - 3.0 * (ell[i] - prev[i]) / 0.001
+                c = (f_ref + p2_hold[i] * A2) / A1 / kpa
             valves[i] = min(4095, max(0, int(c)))
         prev = ell
         s0 = time.perf_counter()
@@ -58,13 +67,19 @@ def _case(valve: str, surface, script, seconds: float, substep_s: float | None =
         s2 = time.perf_counter()
         t_io += s1 - s0
         t_plant += s2 - s1
+        t_chunk += s2 - s1
+        if (k + 1) % chunk == 0:
+            best_chunk = min(best_chunk, t_chunk / chunk)
+            t_chunk = 0.0
     return {
         "valve": valve,
         "substep_s": cfg.substep_s,
         "simulated_s": seconds,
         "step_us": 1e6 * t_plant / steps,
+        "step_us_best_chunk": 1e6 * best_chunk,
         "io_us": 1e6 * t_io / steps,
         "realtime_factor_step": seconds / t_plant,
+        "realtime_factor_step_best": 1e-3 / best_chunk,
         "realtime_factor_step_cpu": seconds / c_plant,
         "realtime_factor_with_io": seconds / (t_plant + t_io),
         "finger_done": plant.finger.done,
@@ -103,8 +118,9 @@ def main() -> None:
         if "error" in c:
             print(f"{c['valve']:9s}  skipped: {c['error']}")
             continue
-        print(f"{c['valve']:9s} substep {c['substep_s'] * 1e3:.2f} ms: {c['step_us']:6.1f} us per 1 ms step, "
-              f"{c['realtime_factor_step']:5.1f}x real time (plant alone), "
+        print(f"{c['valve']:9s} substep {c['substep_s'] * 1e3:.2f} ms: {c['step_us']:6.1f} us per 1 ms step "
+              f"(best 0.25 s: {c['step_us_best_chunk']:5.1f} us), "
+              f"{c['realtime_factor_step']:5.1f}x real time (plant alone, best {c['realtime_factor_step_best']:5.1f}x) "
               f"({c['realtime_factor_step_cpu']:5.1f}x by CPU time; the machine is shared), "
               f"I/O {c['io_us']:4.1f} us, {c['realtime_factor_with_io']:5.1f}x with it")
     print(json.dumps(out))

@@ -267,7 +267,8 @@ class Board:
         # 6. loops and valves
         ctl.run(self.mode)
         if self.mode != MODE_IDLE:
-            saf.check_supply(ctl.dac, ctl.p1, ctl.p2, ctl.valve_type != 0)
+            saf.check_supply(ctl.dac, ctl.p1, ctl.p2, ctl.vel_ums, ctl.valve_type != 0)
+        saf.check_stuck(ctl.dac, self.pres, ctl.valve_type != 0)
         port.write_valves(ctl.dac)
         # 7. telemetry every host period; count periods without a set-point
         self.ticks += 1

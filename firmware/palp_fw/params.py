@@ -43,9 +43,13 @@ TABLE = (
     ("pos_tol_mm",       1.5,       0.0,    100.0),     # measured excursion past a soft limit -> fault
     ("enc_jump_mm",      2.0,       0.01,   100.0),     # max plausible encoder change per tick
     ("rail_ticks",       20.0,      1.0,    10000.0),   # ADC at its top rail this many ticks -> fault
-    ("sup_open_cnt",     600.0,     1.0,    4095.0),    # supply loss: opening (servo) or set-point error (regulator, counts)
-    ("sup_min_kpa",      60.0,      0.0,    500.0),     # ...while the fed chamber stays below this
-    ("sup_time_s",       0.25,      0.001,  100.0),     # ...for this long
+    ("stuck_ticks",      50.0,      2.0,    10000.0),   # ADC frozen this many ticks while its valve drives it -> fault
+    ("sup_open_cnt",     200.0,     1.0,    2047.0),    # supply loss: servo opening towards a chamber (counts)...
+    ("sup_err_kpa",      50.0,      1.0,    500.0),     # ...or regulator set-point above p1 by this much...
+    ("sup_max_kpa",      300.0,     1.0,    500.0),     # ...while that chamber is below this...
+    ("sup_rise_kpa",     2.0,       0.1,    100.0),     # ...and does not rise by this much...
+    ("sup_time_s",       0.02,      0.001,  10.0),      # ...within this time
+    ("sup_vmax_mm_s",    5.0,       0.0,    1000.0),    # ...unless it expands faster than this
     # control plane
     ("hb_rate_hz",       1.0,       1.0,    10.0),
 )

@@ -62,7 +62,12 @@ class Safety:
         self.q_head = 0
         self.q_len = 0
         self.rail_count = array("i", [0] * 12)
+        self.stuck_count = array("i", [0] * 12)
+        self.last_raw = array("i", [-1] * 12)
+        self.drv_lo = array("i", [0] * 12)     # range of the chamber's driver during a frozen streak
+        self.drv_hi = array("i", [0] * 12)
         self.sup_count = array("i", [0] * 6)
+        self.sup_ref = array("i", [0] * 6)   # fed chamber's pressure when the current streak began
         self.inside = array("b", [0] * 6)  # link has been inside its soft limits since arming
         self.wd_ticks = 0           # ticks since the last valid set-point
         self.faults_total = 0
@@ -81,9 +86,15 @@ class Safety:
         self.pos_hi = ctl.soft_hi_um + tol
         self.enc_jump = int(p("enc_jump_mm") * 1000.0)
         self.rail_ticks = int(p("rail_ticks"))
+        self.stuck_ticks = int(p("stuck_ticks"))
         self.sup_open = int(p("sup_open_cnt"))
-        self.sup_min = int(p("sup_min_kpa") * 100.0)
+        self.sup_err = int(p("sup_err_kpa") * 100.0)
+        self.sup_max = int(p("sup_max_kpa") * 100.0)
+        self.sup_rise = int(p("sup_rise_kpa") * 100.0)
         self.sup_ticks = int(p("sup_time_s") * tick_hz + 0.5)
+        self.sup_vmax = int(p("sup_vmax_mm_s") * 1000.0)
+        self.reg_cnt_to_p = p("reg_kpa_per_cnt") * 100.0  # regulator DAC counts -> 0.01 kPa
+        self.reg_q12 = int(self.reg_cnt_to_p * 4096.0 + 0.5)
         self.tick_ms_num = 1000
         self.tick_hz = tick_hz
 
@@ -123,6 +134,7 @@ class Safety:
         self.wd_ticks = 0
         for i in range(12):
             self.rail_count[i] = 0
+            self.stuck_count[i] = 0
         for i in range(6):
             self.sup_count[i] = 0
 
@@ -155,6 +167,43 @@ class Safety:
             if d > jump or d < -jump:
                 self.trip(FAULT_SENSOR, i, d)
 
+    def check_stuck(self, dac, pres_raw, regulator):
+        """A pressure reading frozen at one count while what drives its chamber changes.
+
+        A live sensor has noise and a driven chamber moves by many counts per ms, so a
+        reading that stays exactly equal for stuck_ticks after its driver has swung by 40
+        counts is a dead sensor or ADC. The driver is the other chamber of the same cylinder
+        for the servo valve (one spool moves both) and the valve command for the regulator's
+        head side; the regulator's rod side is constant by design and is not judged, nor are
+        readings that are vented (< 10 kPa) or near supply (> sup_max_kpa)."""
+        pmax_cnt = (self.sup_max * 4095) // 50000
+        sc = self.stuck_count
+        last = self.last_raw
+        lo = self.drv_lo
+        hi = self.drv_hi
+        for k in range(12):
+            c = pres_raw[k]
+            if regulator:
+                if k >= 6:
+                    continue
+                d = dac[k]
+            else:
+                d = pres_raw[k + 6] if k < 6 else pres_raw[k - 6]
+            if c != last[k] or c < 80 or c > pmax_cnt:
+                last[k] = c
+                sc[k] = 0
+                lo[k] = d
+                hi[k] = d
+                continue
+            if d < lo[k]:
+                lo[k] = d
+            elif d > hi[k]:
+                hi[k] = d
+            if hi[k] - lo[k] >= 40:  # count from when the driver has moved: a still chamber may read still
+                sc[k] += 1
+                if sc[k] >= self.stuck_ticks:
+                    self.trip(FAULT_SENSOR, k % 6, c)
+
     def check_pressure(self, p1, p2):
         pmax = self.p_max
         for i in range(6):
@@ -182,28 +231,38 @@ class Safety:
             elif inside[i] and (x < self.pos_lo or x > self.pos_hi):
                 self.trip(FAULT_POSITION_LIMIT, i, x)
 
-    def check_supply(self, dac, p1, p2, regulator):
-        """Supply loss, inferred: a chamber that is being fed does not come up.
-
-        Servo valve: opening >= sup_open_cnt towards a chamber while that chamber stays below
-        sup_min_kpa for sup_time_s. Regulator: head-side set-point above sup_min_kpa + the
-        opening threshold (counts, as pressure) while p1 stays below sup_min_kpa."""
+    def check_supply(self, dac, p1, p2, vel_ums, regulator):
+        """Supply loss, inferred (there is no supply sensor): a chamber that is being fed does
+        not come up. Fed = servo valve open >= sup_open_cnt towards it, or the regulator's
+        set-point more than sup_err_kpa above p1. With supply, a fed chamber below sup_max_kpa
+        rises by sup_rise_kpa within a few ms; if it has not risen within sup_time_s, the
+        supply is gone. A chamber that is expanding faster than sup_vmax_mm_s may fall while
+        fed, so it is not judged. Detected before the platform sinks onto its stops."""
         opening = self.sup_open
-        pmin = self.sup_min
+        pmax = self.sup_max
+        rise = self.sup_rise
         sc = self.sup_count
+        ref = self.sup_ref
+        vmax = self.sup_vmax
         for i in range(6):
-            fed_low = False
+            p = -1
+            v = vel_ums[i]
             if regulator:
-                fed_low = dac[i] >= opening and p1[i] < pmin
+                if ((dac[i] * self.reg_q12) >> 12) - p1[i] > self.sup_err and v < vmax:
+                    p = p1[i]
             else:
                 u = dac[i] - 2048
-                if u >= opening:
-                    fed_low = p1[i] < pmin
-                elif u <= -opening:
-                    fed_low = p2[i] < pmin
-            if fed_low:
-                sc[i] += 1
-                if sc[i] >= self.sup_ticks:
-                    self.trip(FAULT_SUPPLY_LOSS, i, p1[i] if regulator or dac[i] >= 2048 else p2[i])
-            elif sc[i]:
+                if u >= opening and v < vmax:
+                    p = p1[i]            # head side fed; it expands when the link extends
+                elif u <= -opening and v > -vmax:
+                    p = p2[i]            # rod side fed; it expands when the link retracts
+            if p < 0 or p > pmax:
                 sc[i] = 0
+                continue
+            if sc[i] == 0 or p > ref[i] + rise:
+                ref[i] = p        # a new streak, or the chamber is filling: supply is there
+                sc[i] = 1
+                continue
+            sc[i] += 1
+            if sc[i] > self.sup_ticks:
+                self.trip(FAULT_SUPPLY_LOSS, i, p)

@@ -11,8 +11,12 @@ import os
 import can
 
 from palp_host.config import ConfigError, RigConfig, from_dict
+from palp_host.session import SessionError
 
 _channels = itertools.count()
+
+# palp_fw.params "valve_type": 0 = 5/3 servo valve on both chambers, 1 = head-side regulator
+VALVE_TYPES = {"servo": 0.0, "regulator": 1.0}
 
 
 def virtual_channel() -> str:
@@ -35,6 +39,10 @@ class SimBoard:
         except ConfigError as exc:
             label = scenario.source_path or scenario.name
             raise ConfigError(f"{label}: {exc}") from None
+        if scenario.pipeline.sensing == "ft" and not plant_cfg.ft_fitted:
+            raise ConfigError(f"{scenario.source_path or scenario.name}: sensing = \"ft\" needs "
+                              "[plant] ft_fitted = true in simulation")
+        self._plant_error = palp_sim.PlantError
         self.dt_s = 1.0 / cfg.tick_hz
         self.surface = make_plant_surface(scenario)
         self.plant = palp_sim.Plant(plant_cfg, rig, seed=cfg.seed, surface=self.surface, finger=finger_cfg)
@@ -42,10 +50,18 @@ class SimBoard:
         self.port = SimPort(self.plant, self.bus, fd=cfg.fd)
         self.board = Board(self.port, node=cfg.node, tick_hz=int(cfg.tick_hz),
                            telemetry_every=cfg.telemetry_every, fd=cfg.fd, secret_key=secret_key)
+        # The board's valve configuration is part of its setup, like its wiring: match the plant's.
+        if self.board.set_param("valve_type", VALVE_TYPES[plant_cfg.valve]) != 0:
+            raise ConfigError(f"plant.valve: the firmware has no valve type {plant_cfg.valve!r}")
 
     def step(self) -> None:
         self.board.tick()
-        self.plant.step(self.dt_s)
+        try:
+            self.plant.step(self.dt_s)
+        except self._plant_error as exc:
+            # The simulated rig left physical reality (a leg past its joint limit): end the
+            # session like a lost board, with the reason, instead of a traceback.
+            raise SessionError(f"simulated rig: {exc}") from None
 
     def start_script(self) -> None:
         """Start the finger script now (after the host has settled and tared)."""

@@ -6,6 +6,7 @@ from palp_fw.ports.stm32 import Stm32Port
 
 port = Stm32Port()
 board = Board(port, fd=port.fd)
+board.set_param("sup_time_s", 10.0)  # the fake ADCs do not answer the valves: no supply-loss verdict
 port.start_timer(1000, board.tick)
 board.arm()
 sp = bytearray(64)

@@ -243,3 +243,74 @@ def test_seq_wraps_without_counting_out_of_order(stub):
 def test_disarmed_board_ignores_setpoints(stub):
     stub.tick(5, send=True, ref_um=30000)
     assert stub.board.mode == MODE_IDLE and stub.board.applied_seq == 0
+
+
+# ----------------------------------------------------------------------------- against palp_sim's plant
+
+@pytest.mark.parametrize("valve", ["servo", "regulator"])
+def test_total_supply_loss_is_reported_as_supply_loss_first(valve, virtual_channel):
+    # measured: detected 159 ms (servo: the closed-centre valve holds the force until the
+    # chambers leak down) and 22 ms (regulator) after the supply drops to 0
+    from palp_sim.faults import set_supply_kpa
+
+    r = Rig(valve, virtual_channel)
+    try:
+        b = r.board
+        b.arm()
+        start = r.links_um()
+        for k in range(800):
+            if k == 300:
+                set_supply_kpa(r.plant, 0.0)
+            r.send(start)
+            r.step()
+        assert b.safety.first_code == sf.FAULT_SUPPLY_LOSS
+    finally:
+        r.close()
+
+
+def test_pressure_sensor_frozen_mid_scale_trips_a_sensor_fault(virtual_channel):
+    # measured: trips 50 ms after channel 0 freezes at 1500 counts (the position loop drives on)
+    r = Rig("servo", virtual_channel)
+    try:
+        read = r.plant.read_pressures
+        frozen = [False]
+
+        def read_frozen(out):
+            read(out)
+            if frozen[0]:
+                out[0] = 1500
+
+        r.board.port.read_pressures = read_frozen
+        b = r.board
+        b.arm()
+        start = r.links_um()
+        for k in range(500):
+            frozen[0] = k >= 300
+            r.send(start)
+            r.step()
+        assert b.safety.latched & sf.ST_SENSOR_FAULT
+    finally:
+        r.close()
+
+
+def test_a_live_noisy_sensor_is_never_taken_for_frozen(virtual_channel):
+    r = Rig("servo", virtual_channel)
+    try:
+        from fw_closedloop import position_step
+
+        position_step(r, 5000)
+        assert not r.board.safety.latched & sf.ST_SENSOR_FAULT
+    finally:
+        r.close()
+
+
+@pytest.mark.parametrize("valve", ["servo", "regulator"])
+def test_noise_free_sensors_raise_no_fault_through_a_position_step(valve, virtual_channel):
+    from fw_closedloop import position_step
+
+    r = Rig(valve, virtual_channel, noise=False)
+    try:
+        position_step(r, 5000)
+        assert r.board.safety.latched == 0
+    finally:
+        r.close()

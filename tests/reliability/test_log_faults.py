@@ -1,7 +1,10 @@
 """The log of a faulty session: readable, every fault in it, every CAN frame in it; a damaged log is
 diagnosed by info/replay and salvaged by log recover."""
+from pathlib import Path
+
 import pytest
 from click.testing import CliRunner
+from mcap.reader import make_reader
 from rig import SCENARIO, build, with_faults
 
 from palp_host import topics
@@ -50,48 +53,64 @@ def test_every_can_frame_sent_or_received_is_in_the_log(faulty_log):
     assert ch[topics.CAN_FRAMES] == summary["frames"]["frames_tx"] + summary["frames"]["frames_rx"]
 
 
-@pytest.fixture
-def truncated(faulty_log, tmp_path):
-    path, _, _ = faulty_log
-    data = path.read_bytes()
-    bad = tmp_path / "truncated.mcap"
-    bad.write_bytes(data[: int(len(data) * 0.7)])
-    return bad
-
-
-@pytest.fixture
-def corrupted(faulty_log, tmp_path):
-    path, _, _ = faulty_log
+# Chunk record layout (MCAP spec): opcode 1, record length 8, start/end time 8 + 8, uncompressed
+# size 8, uncompressed CRC 4, compression string 4 + len, records length 8, then the records.
+def _corrupt(path: Path, tmp_path: Path, where: str) -> Path:
     data = bytearray(path.read_bytes())
-    mid = len(data) // 2
-    data[mid:mid + 64] = bytes(64)  # zeros across a chunk's records
+    with path.open("rb") as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    assert len(chunks) >= 3, "the fixture log needs a middle chunk to corrupt"
+    c = chunks[len(chunks) // 2]
+    header = 1 + 8 + 8 + 8 + 8 + 4 + 4 + len(c.compression) + 8
+    if where == "frame header":    # the compressed stream's own header (zstd magic, sizes)
+        at, n = c.chunk_start_offset + header, 16
+    else:                           # "chunk length": the record's length field
+        at, n = c.chunk_start_offset + 1, 8
+    data[at:at + n] = bytes(n)
     bad = tmp_path / "corrupted.mcap"
     bad.write_bytes(bytes(data))
     return bad
 
 
-@pytest.mark.parametrize("damage", ["truncated", pytest.param("corrupted", marks=pytest.mark.xfail(
-    strict=True, reason="logread.read_info reads only the summary section: zeroed bytes inside a chunk go "
-    "unnoticed (no chunk CRC or record check) and `palp-host info` reports the log as healthy, exit 0; "
-    "replay does detect it"))])
-def test_info_on_a_damaged_log_says_what_is_wrong(damage, request):
-    bad = request.getfixturevalue(damage)
+_INFO_XFAIL = pytest.mark.xfail(strict=True, reason=(
+    "logread.read_info: a zeroed compressed-stream header raises zstandard.ZstdError out of `palp-host info` "
+    "(a traceback); a zeroed chunk length goes unnoticed (info reads only the summary) and exits 0"))
+_REPLAY_XFAIL = pytest.mark.xfail(strict=True, reason=(
+    "replay: a zeroed compressed-stream header raises zstandard.ZstdError (a traceback); a zeroed chunk length "
+    "makes replay skip the rest of the log silently (407 of 701 cycles) and exit 0"))
+DAMAGES = ["truncated", "frame header", "chunk length"]
+
+
+def _damaged(faulty_log, tmp_path, damage):
+    path, _, _ = faulty_log
+    if damage == "truncated":
+        data = path.read_bytes()
+        bad = tmp_path / "truncated.mcap"
+        bad.write_bytes(data[: int(len(data) * 0.7)])
+        return bad
+    return _corrupt(path, tmp_path, damage)
+
+
+@pytest.mark.parametrize("damage", [d if d == "truncated" else pytest.param(d, marks=_INFO_XFAIL) for d in DAMAGES])
+def test_info_on_a_damaged_log_says_what_is_wrong(damage, faulty_log, tmp_path):
+    bad = _damaged(faulty_log, tmp_path, damage)
     r = _cli("info", bad)
-    assert r.exit_code != 0 and "Traceback" not in r.output
+    assert r.exit_code != 0 and isinstance(r.exception, SystemExit)
     assert "recover" in r.output, r.output
 
 
-@pytest.mark.parametrize("damage", ["truncated", "corrupted"])
-def test_replay_on_a_damaged_log_says_what_is_wrong(damage, request, tmp_path):
-    bad = request.getfixturevalue(damage)
+@pytest.mark.parametrize("damage", [d if d == "truncated" else pytest.param(d, marks=_REPLAY_XFAIL)
+                                    for d in DAMAGES])
+def test_replay_on_a_damaged_log_says_what_is_wrong(damage, faulty_log, tmp_path):
+    bad = _damaged(faulty_log, tmp_path, damage)
     r = _cli("replay", bad, "-o", tmp_path / "out.mcap")
-    assert r.exit_code != 0 and "Traceback" not in r.output
+    assert r.exit_code != 0 and isinstance(r.exception, SystemExit)
     assert str(bad.name) in r.output and "recover" in r.output, r.output
 
 
-@pytest.mark.parametrize("damage", ["truncated", "corrupted"])
-def test_log_recover_salvages_a_damaged_log(damage, request, tmp_path):
-    bad = request.getfixturevalue(damage)
+@pytest.mark.parametrize("damage", DAMAGES)
+def test_log_recover_salvages_a_damaged_log(damage, faulty_log, tmp_path):
+    bad = _damaged(faulty_log, tmp_path, damage)
     good = tmp_path / "good.mcap"
     r = _cli("log", "recover", bad, "-o", good)
     assert r.exit_code == 0, r.output

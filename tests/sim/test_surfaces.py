@@ -92,3 +92,13 @@ def test_dxf_without_3dfaces_is_a_config_error(tmp_path):
     doc.saveas(p)
     with pytest.raises(ConfigError, match="no 3DFACE"):
         from_mesh_file(p)
+
+
+@given(st.floats(-12.0, 92.0), st.floats(-2.0, 102.0))
+def test_every_surface_point_lies_within_the_reach_radius(breast_stl, x, y):
+    # the plant skips the contact query for a pad outside this radius (plus the pad's own)
+    hit = breast_stl.project(x, y)
+    if hit is not None:
+        assert math.sqrt(hit[0] ** 2 + hit[1] ** 2 + hit[2] ** 2) <= breast_stl.reach_mm
+    s = Sphere(85.4, (1.0, 2.0, 3.0))
+    assert s.reach_mm >= math.dist((0.0, 0.0, 0.0), (1.0, 2.0, 3.0 + 85.4))

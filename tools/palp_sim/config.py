@@ -193,7 +193,7 @@ class FingerSegment:
     speed_mm_s: float = 10.0
     repeats: int = 1
     duration_s: float = 1.0
-    standoff_mm: float = 10.0
+    standoff_mm: float = 5.0
 
     def validate(self, where: str) -> None:
         if self.kind not in SEGMENT_KINDS:
@@ -252,9 +252,9 @@ class FingerConfig:
     """Coulomb friction coefficient between pad and model."""
     stick_stiffness_n_per_mm: float = 2.0
     """Tangential stiffness of the pad while sticking (regularized Coulomb friction), N/mm."""
-    approach_speed_mm_s: float = 40.0
-    """Speed of free-space moves and of the final approach, mm/s."""
-    touch_speed_mm_s: float = 10.0
+    approach_speed_mm_s: float = 100.0
+    """Speed of free-space moves (to the standoff point, and retracting), mm/s."""
+    touch_speed_mm_s: float = 20.0
     """Speed of the last ``standoff_mm`` toward the surface before touching, mm/s."""
     start_mm: list[float] = field(default_factory=lambda: [0.0, 0.0, 160.0])
     """Pad centre at rest before the script starts, world frame, mm (clear of the model)."""

@@ -94,6 +94,8 @@ class Plant:
                                 "or palp_sim.surfaces.from_mesh_file")
         self.finger = VirtualFinger(finger if finger is not None else FingerConfig(), self.surface)
         self.finger.check_script()
+        reach = getattr(self.surface, "reach_mm", math.inf) + self.finger.cfg.pad_radius_mm + 1.0
+        self._reach2 = reach * reach
         self._rng = np.random.default_rng(self.seed)
         self._noise = []
         self._noise_i = 0
@@ -535,6 +537,14 @@ class Plant:
             f"normal, beyond the joints' {lim:.0f}° limit: the valve commands drove the platform out of its "
             f"workspace (a real rig would hit its mechanical limits here)")
 
+    def _no_contact(self) -> None:
+        fin = self.finger
+        self.contact_p = None
+        self.contact_f = (0.0, 0.0, 0.0)
+        self._anchor = None
+        fin.contact_normal_n = 0.0
+        fin.contact_point_w = None
+
     def _contact(self, h: float) -> tuple[float, float, float]:
         """Pad–model contact: penalty along the normal + stick/slip friction. Returns the force ON
         the finger (world); stores the force on the model and the contact point."""
@@ -548,17 +558,17 @@ class Plant:
         oz = c[2] - (R[2][0] * cb[0] + R[2][1] * cb[1] + R[2][2] * cb[2])
         x = fin.x
         dx, dy, dz = x[0] - ox, x[1] - oy, x[2] - oz
+        if dx * dx + dy * dy + dz * dz > self._reach2:  # clear of the model's bounding sphere
+            if self.contact_p is not None or self._anchor is not None:
+                self._no_contact()
+            return 0.0, 0.0, 0.0
         px = R[0][0] * dx + R[1][0] * dy + R[2][0] * dz
         py = R[0][1] * dx + R[1][1] * dy + R[2][1] * dz
         pz = R[0][2] * dx + R[1][2] * dy + R[2][2] * dz
         d, nx, ny, nz, qx, qy, qz = self.surface.query(px, py, pz)
         pen = fc.pad_radius_mm - d
         if pen <= 0.0:
-            self.contact_p = None
-            self.contact_f = (0.0, 0.0, 0.0)
-            self._anchor = None
-            fin.contact_normal_n = 0.0
-            fin.contact_point_w = None
+            self._no_contact()
             return 0.0, 0.0, 0.0
         # world normal and contact point
         Nx = R[0][0] * nx + R[0][1] * ny + R[0][2] * nz

@@ -28,6 +28,8 @@ class Sphere:
             raise ValueError(f"Sphere centre_mm must be [x, y, z], got {centre_mm!r}")
         self.radius_mm = float(radius_mm)
         self.centre_mm = tuple(float(v) for v in centre_mm)
+        self.reach_mm = math.sqrt(sum(v * v for v in self.centre_mm)) + self.radius_mm
+        """Radius about the platform origin that holds the whole surface, mm."""
 
     def query(self, x: float, y: float, z: float):
         cx, cy, cz = self.centre_mm
@@ -66,9 +68,14 @@ class HeightField:
         self._z = [float(v) for v in heights_mm.ravel()]  # NaN = no surface
         self.heights_mm = heights_mm
         self.mesh = mesh
+        gy, gx = np.mgrid[0:heights_mm.shape[0], 0:heights_mm.shape[1]]
+        ok = np.isfinite(heights_mm)
+        r2 = (self.x0 + cell_mm * gx[ok]) ** 2 + (self.y0 + cell_mm * gy[ok]) ** 2 + heights_mm[ok] ** 2
+        self.reach_mm = float(np.sqrt(r2.max())) + cell_mm if r2.size else 0.0
+        """Radius about the platform origin that holds the whole surface, mm."""
         self.refine_within_mm = 20.0
         """Points closer than this to the surface get their foot point refined."""
-        self.refine_iterations = 3
+        self.refine_iterations = 4
 
     @classmethod
     def from_mesh(cls, mesh, cell_mm: float = 0.5) -> HeightField:
@@ -127,7 +134,11 @@ class HeightField:
                 inv = 1.0 / math.sqrt(1.0 + gx * gx + gy * gy)
                 nx, ny, nz = -gx * inv, -gy * inv, inv
                 d = (x - cx) * nx + (y - cy) * ny + (z - zh) * nz
-                cx, cy, cz = x - d * nx, y - d * ny, z - d * nz
+                ex, ey = x - d * nx, y - d * ny
+                moved = abs(ex - cx) + abs(ey - cy)
+                cx, cy, cz = ex, ey, z - d * nz
+                if moved < 2e-3:  # mm: converged (the foot moves ~7x less each pass)
+                    break
         return d, nx, ny, nz, cx, cy, cz
 
     def project(self, x: float, y: float):

@@ -24,6 +24,7 @@ def format_table(res: dict) -> str:
     out.append("  ".join(h.ljust(w) for h, w in zip(head, widths, strict=False)))
     out.append("  ".join("-" * w for w in widths))
     out += ["  ".join(c.ljust(w) for c, w in zip(x, widths, strict=False)) for x in lines]
+    out += [f"missed: {r['metric']}: {r['why']}" for r in res["rows"] if r["met"] is False and r.get("why")]
     out += [f"figure: {f}" for f in res["figures"]]
     out.append(f"wall time {res.get('wall_s', '?')} s; logs: {', '.join(res['logs'])}")
     return "\n".join(out)

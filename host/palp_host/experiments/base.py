@@ -19,11 +19,13 @@ class Experiment:
 
 
 def row(metric: str, palp: float | str | None, unit: str = "", *, paper: str = "—", target: str = "—",
-        met: bool | None = None) -> dict:
-    """One line of an experiment's table: metric, the paper's figure, palp's number, the target."""
+        met: bool | None = None, why: str = "") -> dict:
+    """One line of an experiment's table: metric, the paper's figure, palp's number, the target,
+    and (``why``) the measured reason when the target is missed."""
     if isinstance(palp, float) and not math.isfinite(palp):
         palp = None
-    return {"metric": metric, "unit": unit, "paper": paper, "palp": palp, "target": target, "met": met}
+    return {"metric": metric, "unit": unit, "paper": paper, "palp": palp, "target": target, "met": met,
+            "why": why if met is False else ""}
 
 
 def result(exp: Experiment, *, quick: bool, rows: list[dict], metrics: dict, figures: list[str],

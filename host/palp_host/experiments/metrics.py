@@ -187,3 +187,10 @@ def segments(mask: np.ndarray, min_len: int = 1) -> list[tuple[int, int]]:
     d = np.diff(np.concatenate(([0], m, [0])))
     starts, stops = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
     return [(int(a), int(b)) for a, b in zip(starts, stops, strict=False) if b - a >= min_len]
+
+
+def gr_frequency_response(freq_hz: float, a: float = 38.0, b: float = 410.0, c: float = 1400.0) -> dict:
+    """Gain and phase (deg) of G_r = C/(s³ + A s² + B s + C) (seed 1, Eq. 5) at freq_hz."""
+    s = 2j * math.pi * freq_hz
+    g = c / (s ** 3 + a * s ** 2 + b * s + c)
+    return {"gain": abs(g), "phase_deg": math.degrees(math.atan2(g.imag, g.real))}

@@ -66,6 +66,9 @@ def experiment_section(res: dict, md_dir: Path) -> str:
         palp = fmt(r["palp"]) + (f" {r['unit']}" if r["unit"] and r["palp"] is not None else "")
         met = "" if r["met"] is None else ("yes" if r["met"] else "**no**")
         lines.append(f"| {_cell(r['metric'])} | {_cell(r['paper'])} | {_cell(palp)} | {_cell(r['target'])} | {met} |")
+    for r in res["rows"]:
+        if r["met"] is False and r.get("why"):
+            lines += ["", f"**Missed: {_cell(r['metric'])}.** {r['why']}"]
     lines.append("")
     lines.append(f"The paper: {PAPER_FIGURES.get(res['name'], '')}")
     lines.append("")
@@ -85,14 +88,14 @@ def experiment_section(res: dict, md_dir: Path) -> str:
 
 
 def summary_table(results: list[dict]) -> str:
-    lines = ["| experiment | target | palp | met |", "|---|---|---|---|"]
+    lines = ["| experiment | target | palp | met | why, when missed |", "|---|---|---|---|---|"]
     for res in results:
         for r in res["rows"]:
             if r["met"] is None:
                 continue
             palp = fmt(r["palp"]) + (f" {r['unit']}" if r["unit"] and r["palp"] is not None else "")
             lines.append(f"| {res['paper']}: {_cell(r['metric'])} | {_cell(r['target'])} | {_cell(palp)} | "
-                         f"{'yes' if r['met'] else '**no**'} |")
+                         f"{'yes' if r['met'] else '**no**'} | {_cell(r.get('why', ''))} |")
     return "\n".join(lines)
 
 

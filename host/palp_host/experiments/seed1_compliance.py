@@ -131,8 +131,14 @@ def draw(trip: Trip, s, sel, k_model, k_real, k_smooth, out: Path, stem: str, ti
     ax = axes[1]
     ax.plot(s.t_s, k_real, ".", color="0.75", ms=0.6, label="realized |f|/|Δ| (raw)")
     ax.plot(s.t_s, k_smooth, "C3:", lw=1.6, label="realized (51 ms median)")
-    ax.plot(s.t_s, np.where(sel, k_model, np.nan), "k-", lw=1.2, label="model Eq. 17")
-    lo, hi = trip.k_min - 0.3 * (trip.k_max - trip.k_min), trip.k_max + 0.5 * (trip.k_max - trip.k_min)
+    ax.plot(s.t_s, np.where(sel, k_model, np.nan), "k-", lw=1.2, label="model Eq. 17 (true point)")
+    ax.plot(s.t_s, metrics.moving_median(np.where(sel, s.k_target, np.nan), SMOOTH_SAMPLES), "C0-", lw=0.8,
+            label="K_d at detected point (51 ms median)")
+    shown = np.concatenate([k_smooth[sel], k_model[sel]])
+    shown = shown[np.isfinite(shown)]
+    dk = trip.k_max - trip.k_min
+    lo = min(trip.k_min - 0.3 * dk, float(np.percentile(shown, 1)) - 0.05 * dk) if shown.size else trip.k_min - dk
+    hi = max(trip.k_max + 0.5 * dk, float(np.percentile(shown, 99)) + 0.05 * dk) if shown.size else trip.k_max + dk
     ax.set_ylim(max(0.0, lo), hi)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("stiffness [N/mm]")

@@ -68,7 +68,7 @@ def analyse(s: common.Series, axis: int, step: float, t_from: float, t_to: float
     t = s.t_s[sel]
     model = metrics.reference_model_step(t, t_step - 0.5e-3, y0, y0 + step)
     m = metrics.step_metrics(s.h[sel, axis], model, y0, y0 + step)
-    m.update(t_step_s=float(t_step), t=t, y=s.h[sel, axis], model=model, y0=y0)
+    m.update(t_step_s=float(t_step), t=t, y=s.h[sel, axis], y_true=s.true_h[sel, axis], model=model, y0=y0)
     return m
 
 
@@ -98,15 +98,28 @@ def run(out: Path, quick: bool) -> dict:
     a = analyse(s, 0, X_STEP_MM, t_a, t_b)
     b = analyse(s, 5, PSI_STEP_RAD, t_b, t_b + (t_b - t_a))
     fig = draw(a, b, out)
+    for m, step in ((a, X_STEP_MM), (b, PSI_STEP_RAD)):
+        tail = m["y"][-max(10, len(m["y"]) // 10):]
+        m["final_offset_pct"] = 100.0 * float(np.nanmean(tail) - (m["y0"] + step)) / step
+
+    def why(m, step, unit):
+        n = max(10, len(m["y"]) // 10)
+        off = float(np.nanmean(m["y"][-n:]) - (m["y0"] + step))
+        fk = float(np.nanmean(np.abs(m["y"][-n:] - m["y_true"][-n:])))
+        return (f"the measured response ends {off:+.4g} {unit} off the commanded step ({100 * off / step:+.1f} %) "
+                f"while the host's FK agrees with the plant's true pose to {fk:.2g} {unit}: a steady-state "
+                "tracking error of the position loop (board link servos), which the G_r model does not have.")
     rows = [
         row("x step: RMS deviation from G_r", a["rms_pct"], "% of step", paper="almost the same as the model",
-            target=f"≤ {TARGET_RMS_PCT:g} %", met=a["rms_pct"] <= TARGET_RMS_PCT),
+            target=f"≤ {TARGET_RMS_PCT:g} %", met=a["rms_pct"] <= TARGET_RMS_PCT, why=why(a, X_STEP_MM, "mm")),
         row("x step: overshoot", a["overshoot_pct"], "% of step", paper="a little overshoot"),
         row("ψ step: RMS deviation from G_r", b["rms_pct"], "% of step", paper="almost the same as the model",
-            target=f"≤ {TARGET_RMS_PCT:g} %", met=b["rms_pct"] <= TARGET_RMS_PCT),
+            target=f"≤ {TARGET_RMS_PCT:g} %", met=b["rms_pct"] <= TARGET_RMS_PCT, why=why(b, PSI_STEP_RAD, "rad")),
         row("ψ step: overshoot", b["overshoot_pct"], "% of step", paper="a little overshoot"),
+        row("x step: final offset from the command", a["final_offset_pct"], "% of step"),
+        row("ψ step: final offset from the command", b["final_offset_pct"], "% of step"),
     ]
-    keep = ("rms_pct", "overshoot_pct", "model_overshoot_pct", "t_step_s")
+    keep = ("rms_pct", "final_offset_pct", "overshoot_pct", "model_overshoot_pct", "t_step_s")
     return result(EXPERIMENT, quick=quick, rows=rows,
                   metrics={"x": {k: a[k] for k in keep} | {"step_mm": X_STEP_MM},
                            "psi": {k: b[k] for k in keep} | {"step_rad": PSI_STEP_RAD}},

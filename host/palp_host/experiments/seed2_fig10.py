@@ -105,14 +105,18 @@ def run(out: Path, quick: bool) -> dict:
     apart = metrics.told_apart(small)
     k001 = per_level["0.01"]
     fig = draw(runs, out)
+    why = (f"steady realized {k001['median']:.4f} ± {k001['std']:.4f} N/mm at K_d = 0.01 N/mm "
+           f"({k001['error_pct']:+.0f} %): 0.25 N then needs Δ = 25 mm, near the soft stroke and max_offset_mm.")
     rows = [row("realized at K_d = 0.01 N/mm", k001["median"], "N/mm", paper="0.01 (minimum)",
-                target="≤ 0.01 realizable", met=abs(k001["error_pct"]) <= 20.0)]
+                target="≤ 0.01 realizable", met=abs(k001["error_pct"]) <= 20.0, why=why)]
     for k in levels[1:]:
         v = per_level[f"{k:g}"]
         rows.append(row(f"realized at K_d = {k:g} N/mm", v["median"], "N/mm", paper=f"{k:g}"))
     rows.append(row("steady-state error, worst level", max(abs(v["error_pct"]) for v in per_level.values()), "%",
                     paper="realized in the steady state"))
-    rows.append(row("0.01 N/mm steps told apart (Δ > 2σ)", apart, "", paper="yes", target="yes", met=apart))
+    spread = ", ".join(f"{v['median']:.4f} ± {v['std']:.4f}" for v in small)
+    rows.append(row("0.01 N/mm steps told apart (Δ > 2σ)", apart, "", paper="yes", target="yes", met=apart,
+                    why=f"steady levels {spread} N/mm overlap within 2σ."))
     return result(EXPERIMENT, quick=quick, rows=rows, metrics={"levels": per_level, "told_apart": apart,
                                                                 "force_n": FORCE_N},
                   figures=[fig], logs=logs, sessions=sessions,

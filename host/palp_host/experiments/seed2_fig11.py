@@ -168,8 +168,16 @@ def run(out: Path, quick: bool) -> dict:
                         f"{r['gain']:.3f} / {r['phase_deg']:.0f}°", "", paper="almost realized ≤ 0.5 Hz"
                         if r["f_hz"] <= 0.5 else "degraded"))
     if at05 is not None:
+        gr = metrics.gr_frequency_response(0.5)
+        why = (f"the realized stiffness follows K_d with amplitude ratio {at05['gain']:.2f} and phase "
+               f"{at05['phase_deg']:.0f}° at 0.5 Hz. The compliance offset K⁻¹f goes through the host's reference "
+               f"model G_r (Eq. 5) before the links move, and G_r alone gives {gr['gain']:.2f} / "
+               f"{gr['phase_deg']:.0f}° at 0.5 Hz: the display can't change stiffness faster than the position "
+               "loop's ω_n = 8 rad/s. Because |f|/|Δ| is nonlinear in Δ (a 5:1 stiffness swing is a 5:1 swing of Δ), "
+               "the realized amplitude comes out below G_r's linear gain.")
         rows.append(row("amplitude error at 0.5 Hz", at05["error_pct"], "%", paper="almost the reference",
-                        target=f"≤ {TARGET_ERR_PCT:g} %", met=at05["error_pct"] <= TARGET_ERR_PCT))
+                        target=f"≤ {TARGET_ERR_PCT:g} %", met=at05["error_pct"] <= TARGET_ERR_PCT, why=why))
+        rows.append(row("G_r (Eq. 5) alone at 0.5 Hz: gain / phase", f"{gr['gain']:.3f} / {gr['phase_deg']:.0f}°", ""))
     rows.append(row("−3 dB frequency", f3 if math.isfinite(f3) else f"> {max(r['f_hz'] for r in res):g}",
                     "Hz", paper="≈ 0.5 (stated)", target="report"))
     return result(EXPERIMENT, quick=quick, rows=rows, metrics={"per_frequency": res, "minus_3db_hz": f3,

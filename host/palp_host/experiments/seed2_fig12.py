@@ -148,8 +148,12 @@ def run(out: Path, quick: bool) -> dict:
     for case in cases:
         m = per_case[case.label]
         paper = "satisfactory" if case.speed_mm_s <= 10 else ("degraded" if case.diameter_mm < 20 else "—")
+        why = (f"the realized stiffness lags the finger (peak up to {m['max_abs_position_error_mm']:.1f} mm from the lump "
+               f"centre); crossing the {case.diameter_mm:g} mm lump takes {case.diameter_mm / case.speed_mm_s:.1f} s, "
+               "too short for the position loop (G_r, ω_n = 8 rad/s; see seed 2 Fig. 11's gain) to sink to the lump's "
+               "smaller displacement before the finger is past it.")
         rows.append(row(f"{case.label}: peak (worst pass)", m["worst_peak_pct"], "% of 0.15 N/mm", paper=paper,
-                        target=f"≥ {TARGET_PCT:g} %", met=m["worst_peak_pct"] >= TARGET_PCT))
+                        target=f"≥ {TARGET_PCT:g} %", met=m["worst_peak_pct"] >= TARGET_PCT, why=why))
         rows.append(row(f"{case.label}: peak position error (max)", m["max_abs_position_error_mm"], "mm"))
     return result(EXPERIMENT, quick=quick, rows=rows, metrics={"cases": per_case, "force_n": FORCE_N,
                                                                 "lump_depth_mm": LUMP_DEPTH_MM},

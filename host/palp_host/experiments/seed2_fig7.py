@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from palp_host.experiments import common, seed2_common
+from palp_host.experiments import common, metrics, seed2_common
 from palp_host.experiments.base import Experiment, result, row
 
 FORCE_N = 1.2
@@ -109,7 +109,8 @@ def draw(runs: dict, pts: np.ndarray, out: Path) -> str:
         for (x, y), v in zip(fx, e, strict=False):
             ax.annotate(f"{v:.2f}", (x, y), fontsize=6, ha="center", va="center", color="w")
         ax.plot([40], [50], "r^", ms=9, label="F/T sensor (40, 50)")
-        det = s.point_mm[np.isfinite(s.point_mm[:, 0])]
+        pushing = np.linalg.norm(s.true_force_n, axis=1) >= MIN_FORCE_N
+        det = s.point_mm[pushing & np.isfinite(s.point_mm[:, 0])]
         ax.plot(det[::5, 0] + 40.0, det[::5, 1] + 50.0, ".", color="C3", ms=0.5, alpha=0.3)
         ax.set_aspect("equal")
         ax.set_xlabel("x [mm] (model file)")
@@ -131,6 +132,9 @@ def run(out: Path, quick: bool) -> dict:
         points = per_point_errors(s, pts)
         summ = summarise(points)
         runs[sensing] = (s, points, summ)
+        fmag = np.linalg.norm(s.true_force_n, axis=1)
+        pushing = fmag >= MIN_FORCE_N
+        summ["force_error_n"] = metrics.error_stats(s.force_world_n[pushing], s.true_force_n[pushing])
         summaries[sensing] = summ | {"per_point": points}
         logs.append(str(log))
     fig = draw(runs, pts, out)
@@ -138,9 +142,16 @@ def run(out: Path, quick: bool) -> dict:
     for sensing, label in (("ft", "F/T"), ("sensorless", "sensorless")):
         summ = summaries[sensing]
         lim = TARGETS_MM[sensing]
+        fe = summ["force_error_n"]
+        why = (f"worst at {summ['worst_point_file_mm']} mm (file coordinates). The {label} force estimate is off by "
+               f"{fe['rms']:.3f} N RMS ({fe['max']:.2f} N max) while pushing 1.2 N; Eq. 9's line moves sideways by "
+               "about (torque error)/|f|, and the error grows with the lever arm from the wrench origin "
+               + ("(the F/T sensor)." if sensing == "ft" else "(the hand origin): the observer's per-link force "
+                  "noise (pressure ADC noise × piston area, through Jᵀ) sets it, not the mesh query."))
         rows.append(row(f"{label}: error max over points", summ["max_mm"], "mm",
                         paper="2 (max, F/T, far from the sensor)" if sensing == "ft" else "—",
-                        target=f"≤ {lim:g} mm", met=summ["max_mm"] <= lim and summ["points_missed"] == 0))
+                        target=f"≤ {lim:g} mm", met=summ["max_mm"] <= lim and summ["points_missed"] == 0, why=why))
+        rows.append(row(f"{label}: force error while pushing, RMS", fe["rms"], "N"))
         rows.append(row(f"{label}: error mean over points", summ["mean_mm"], "mm"))
         rows.append(row(f"{label}: points never detected", summ["points_missed"], f"of {summ['points']}"))
     return result(EXPERIMENT, quick=quick, rows=rows, metrics=summaries, figures=[fig], logs=logs,
