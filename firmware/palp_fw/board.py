@@ -27,6 +27,7 @@ STATE_ARMED = const(2)
 STATE_FAULT = const(3)
 
 _U16 = const(0xFFFF)
+_SMALL = const(0x3FFFFFFF)  # counters wrap here: MicroPython small ints on 32-bit ports
 
 
 def seq_delta(new, old):
@@ -90,6 +91,10 @@ class Board:
         self.t0_us = port.ticks_us()
         self.uptime_ms = 0
         self._uptime_rem = 0
+        # a port with a hardware timer counts ticks it had to skip (the tick ran too long)
+        self.has_overruns = hasattr(port, "overruns")
+        self.overrun_base = port.overruns if self.has_overruns else 0
+        self.overrun_tripped = False
         self.apply_params()
         self.comms = Comms(self, secret_key)
 
@@ -98,6 +103,7 @@ class Board:
         """Recompute the fixed-point gains and thresholds from the parameter table."""
         self.ctl.configure(self.params, self.tick_hz)
         self.safety.configure(self.params, self.tick_hz, self.ctl)
+        self.overrun_max = int(self.params.get("overrun_max"))
         hb = self.params.get("hb_rate_hz")
         self.hb_every = int(self.tick_hz / hb + 0.5)
 
@@ -148,6 +154,9 @@ class Board:
     def clear_fault(self):
         """CLEAR_FAULT: unlatch; the board stays disarmed until armed again."""
         self.safety.clear()
+        if self.has_overruns:
+            self.overrun_base = self.port.overruns
+        self.overrun_tripped = False
         self.armed = False
         self.state = STATE_DISARMED
         return 0
@@ -230,7 +239,7 @@ class Board:
         self._uptime_rem += 1000000 // self.tick_hz
         while self._uptime_rem >= 1000:
             self._uptime_rem -= 1000
-            self.uptime_ms += 1
+            self.uptime_ms = (self.uptime_ms + 1) & _SMALL  # stays a small int (no heap on a board)
         # 1. sensors
         port.read_encoders(self.enc)
         port.read_pressures(self.pres)
@@ -246,6 +255,9 @@ class Board:
             else:
                 self.sp_staged = False
         # 4. safety
+        if self.has_overruns and not self.overrun_tripped and port.overruns - self.overrun_base > self.overrun_max:
+            self.overrun_tripped = True  # the loops no longer run at tick_hz: lower it
+            saf.trip(sf.FAULT_OVERRUN, sf.NO_LINK, port.overruns - self.overrun_base)
         if self.armed:
             saf.check_watchdog()
             saf.check_pressure(ctl.p1, ctl.p2)
@@ -271,12 +283,12 @@ class Board:
         saf.check_stuck(ctl.dac, self.pres, ctl.valve_type != 0)
         port.write_valves(ctl.dac)
         # 7. telemetry every host period; count periods without a set-point
-        self.ticks += 1
+        self.ticks = (self.ticks + 1) & _SMALL
         self.period_tick += 1
         if self.period_tick >= self.telemetry_every:
             self.period_tick = 0
             if self.armed and self.have_sp and not self.sp_in_period:
-                self.sp_late += 1
+                self.sp_late = (self.sp_late + 1) & _SMALL
                 self.status_extra |= sf.ST_SETPOINT_LATE
             self.sp_in_period = False
             self.comms.send_telemetry()

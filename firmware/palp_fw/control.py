@@ -134,20 +134,31 @@ class LinkControl:
         fm = self.force_mn
         hz = self.tick_hz
         va = self.va_q8
+        dpos = self.dpos_um
+        eq = self.enc_q8
+        pq = self.pk_q12
+        off = self.p_off
+        a1 = self.a1c
+        a2 = self.a2c
+        primed = self.primed
         for i in range(N_LINKS):
-            x = (enc[i] * self.enc_q8) >> 8
+            x = (enc[i] * eq) >> 8
             pos[i] = x
-            if self.primed:
+            if primed:
                 d = x - prev[i]
-                self.dpos_um[i] = d
-                raw = clamp(d * hz, -_V_MAX, _V_MAX)
+                dpos[i] = d
+                raw = d * hz
+                if raw > _V_MAX:
+                    raw = _V_MAX
+                elif raw < -_V_MAX:
+                    raw = -_V_MAX
                 vel[i] += ((raw - vel[i]) * va) >> 8
             prev[i] = x
-            a = ((pres[i] * self.pk_q12) >> 12) + self.p_off
-            b = ((pres[i + N_LINKS] * self.pk_q12) >> 12) + self.p_off
+            a = ((pres[i] * pq) >> 12) + off
+            b = ((pres[i + N_LINKS] * pq) >> 12) + off
             p1[i] = a
             p2[i] = b
-            fm[i] = (a * self.a1c - b * self.a2c) // 10000
+            fm[i] = (a * a1 - b * a2) // 10000
         self.primed = True
 
     # ---------------------------------------------------------------- loops

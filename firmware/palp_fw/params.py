@@ -50,6 +50,7 @@ TABLE = (
     ("sup_rise_kpa",     2.0,       0.1,    100.0),     # ...and does not rise by this much...
     ("sup_time_s",       0.02,      0.001,  10.0),      # ...within this time
     ("sup_vmax_mm_s",    5.0,       0.0,    1000.0),    # ...unless it expands faster than this
+    ("overrun_max",      10.0,      0.0,    1e6),       # tick overruns (port's count) tolerated before a fault
     # control plane
     ("hb_rate_hz",       1.0,       1.0,    10.0),
 )

@@ -103,7 +103,7 @@ class Safety:
         """Latch fault `code` (once per code until cleared) and queue its report."""
         bit = _FAULT_BIT[code] if code < len(_FAULT_BIT) else 0
         if bit and (self.latched & bit):
-            return
+            return  # a fault without a bit of its own (OVERRUN) is tripped once by its caller
         self.latched |= bit | ST_FAULT_LATCHED
         if self.first_code == FAULT_NONE:
             self.first_code = code

@@ -23,8 +23,9 @@ cycle reports no contact and holds H_d (position control). ``auto_tare_after_cyc
 telemetry raises PipelineError, an FK failure KinematicsError (the session decides what to do;
 a failed step changes nothing but the FK warm start).
 
-Force feed-forward: the tare offset mapped to the current pose (the links' static load: the
-platform's weight; see observer.py for why the tare is kept as a wrench) plus ``force_ff_gain`` × F_e (default 0: the board's servo rejects the
+Force feed-forward: with ``control.gravity_ff`` (default off), the tare offset mapped to the
+current pose (the links' static load: the platform's weight; see observer.py for why the tare is
+kept as a wrench); plus ``force_ff_gain`` × F_e (default 0: the board's servo rejects the
 operator's load itself; raising it makes the servo stiffer against it, at the observer's noise).
 """
 from __future__ import annotations
@@ -64,6 +65,11 @@ class ControlConfig:
     max_rate_mm_s: float = 200.0
     max_offset_mm: float = 35.0
     force_ff_gain: float = 0.0
+    # Send the links' static load (the tare offset at the current pose) as force feed-forward.
+    # Off by default: the board's position servo already holds the weight with its integrator,
+    # and a feed-forward that appears at the tare steps the platform (+1.4 mm measured in the
+    # default session before this was off).
+    gravity_ff: bool = False
 
     def validate(self, where: str) -> None:
         RefModelConfig(self.a, self.b, self.c).validate(where)
@@ -255,7 +261,10 @@ class Pipeline:
         if saturated:
             ref = np.clip(ell_cmd, self.ref_lo, self.ref_hi)
             vel[ref != ell_cmd] = 0.0
-        force_ff = self.gravity_ff_n + self.cfg.control.force_ff_gain * F_e
+        cc = self.cfg.control
+        force_ff = cc.force_ff_gain * F_e
+        if cc.gravity_ff:
+            force_ff = force_ff + self.gravity_ff_n
 
         return Cycle(
             seq=int(getattr(tel, "seq", 0)),

@@ -2,10 +2,10 @@
 
 Measured on the default parameters (seed 1, 1 kHz, 12-bit noisy sensors):
   position step +2 mm on all links, mean link response, 5 % band:
-      servo valve  settles in 73 ms, overshoot 53 um (2.7 %)
-      regulator    settles in 63 ms, overshoot 47 um (2.4 %)
+      servo valve  settles in 74 ms, overshoot 53 um (2.7 %)
+      regulator    settles in 63 ms, overshoot 50 um (2.5 %)
   force step -0.5 N -> -2.0 N on blocked rods, true link force (10 ms mean), 2 % band (40 mN):
-      servo valve  settles in 46 ms;  regulator  settles in 15 ms
+      servo valve  settles in 47 ms;  regulator  settles in 15 ms
 The bounds below leave room for the noise seed; they are far inside "no sustained oscillation".
 """
 import numpy as np

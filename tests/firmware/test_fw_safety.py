@@ -314,3 +314,26 @@ def test_noise_free_sensors_raise_no_fault_through_a_position_step(valve, virtua
         assert r.board.safety.latched == 0
     finally:
         r.close()
+
+
+def test_tick_overruns_beyond_the_limit_latch_an_overrun_fault(stub):
+    stub.port.overruns = 0
+    b = Board(stub.port)
+    b.comms.send_fault_reports = lambda: None
+    b.arm()
+    stub.port.overruns = 11
+    b.tick()
+    out = [0, 0, 0]
+    assert b.safety.latched & sf.ST_FAULT_LATCHED and b.safety.pop_report(out) and out[0] == sf.FAULT_OVERRUN
+
+
+def test_overruns_within_the_limit_are_tolerated(stub):
+    stub.port.overruns = 0
+    b = Board(stub.port)
+    b.arm()
+    stub.port.overruns = 10
+    for i in range(6):
+        b.sp_ref[i] = 25000
+    b.stage_setpoint(1, MODE_POSITION, 0)
+    b.tick()
+    assert b.safety.latched == 0

@@ -157,11 +157,17 @@ def test_set_point_is_ik_of_the_command_and_j_times_its_rate(rig):
 
 
 def test_force_feed_forward_is_the_weight_load_at_the_current_pose(rig):
-    pipe = make(rig, uniform(0.05))
+    pipe = make(rig, uniform(0.05) | {"control": {"gravity_ff": True}})
     m = tared(pipe, IdealRig(pipe, TOP, [0.0, 0.0, -0.5]))
     c = m.run(3000)  # pressed 10 mm down: the weight's share per link has changed
     expected = -np.linalg.solve(pipe.kin.jacobian(c.h).T, WEIGHT)
     np.testing.assert_allclose(c.force_ff_n, expected, atol=1e-6)
+
+
+def test_no_force_feed_forward_by_default_so_the_tare_does_not_step_the_platform(rig):
+    pipe = make(rig, uniform(0.05))
+    m = tared(pipe, IdealRig(pipe, TOP, [0.0, 0.0, -0.5]))
+    assert not m.run(10).force_ff_n.any()
 
 
 def test_same_telemetry_gives_bit_identical_cycles(rig):

@@ -59,7 +59,10 @@ def analyse(s: common.Series) -> dict:
     force = metrics.error_stats(s.force_world_n[sel], s.true_force_n[sel])
     point = metrics.error_stats(s.point_mm[sel], s.true_point_mm[sel])
     pushes = metrics.segments(fmag >= MIN_FORCE_N, min_len=50)
-    return {"force_error_n": force, "point_error_mm": point, "pushes": len(pushes),
+    firm = (fmag >= 1.0) & s.in_contact
+    point_1n = metrics.error_stats(s.point_mm[firm], s.true_point_mm[firm])
+    return {"force_error_n": force, "point_error_mm": point, "point_error_at_1n_mm": point_1n,
+            "pushes": len(pushes),
             "samples_without_detection": missed, "sel": sel}
 
 
@@ -101,6 +104,8 @@ def run(out: Path, quick: bool) -> dict:
         row("force error, RMS", f["rms"], "N", paper="estimated well (plot only)"),
         row("point error, max", p["max"], "mm", paper="estimated well (plot only)"),
         row("point error, RMS", p["rms"], "mm", paper="estimated well (plot only)"),
+        row("point error at ≥ 1 N, max", m["point_error_at_1n_mm"]["max"], "mm"),
+        row("point error at ≥ 1 N, RMS", m["point_error_at_1n_mm"]["rms"], "mm"),
     ]
     return result(EXPERIMENT, quick=quick, rows=rows,
                   metrics={k: v for k, v in m.items() if k != "sel"}, figures=[fig], logs=[str(log)],

@@ -77,13 +77,19 @@ release_s = 0.3
 """
 
 
-def passes(x_mm: np.ndarray, min_len: int = 200) -> list[tuple[int, int]]:
-    """Index ranges of monotonic travel along x (each pass of the reciprocating trace)."""
-    x = np.asarray(x_mm, float)
-    v = np.gradient(metrics.moving_median(x, 101))
+def passes(x_mm: np.ndarray, lo_mm: float, hi_mm: float, lag: int = 100) -> list[tuple[int, int]]:
+    """Index ranges of the passes of a reciprocating trace that cross all of [lo_mm, hi_mm]:
+    runs of one travel direction (sign of x(i + lag) − x(i), so stalls do not split a pass)."""
+    x = metrics.moving_median(np.asarray(x_mm, float), 51)
+    dx = np.full(x.size, np.nan)
+    dx[:-lag] = x[lag:] - x[:-lag]
     out = []
     for sign in (1, -1):
-        out += metrics.segments(np.isfinite(v) & (sign * v > 0.002), min_len)
+        for a, b in metrics.segments(np.isfinite(dx) & (sign * dx > 0.5), min_len=lag):
+            b = min(x.size, b + lag)
+            seg = x[a:b][np.isfinite(x[a:b])]
+            if seg.size and seg.min() <= lo_mm and seg.max() >= hi_mm:
+                out.append((a, b))
     return sorted(out)
 
 
@@ -94,7 +100,8 @@ def analyse(s: common.Series, case: Case) -> dict:
     x = s.true_point_mm[:, 0]
     half = case.diameter_mm / 2.0 + 10.0
     res = []
-    for a, b in passes(x):
+    c, r = seed2_common.TOP_MM[0], case.diameter_mm / 2.0
+    for a, b in passes(x, c - r, c + r):
         p = metrics.peak_over(x[a:b], k[a:b], seed2_common.TOP_MM[0], half)
         if np.isfinite(p["peak"]):
             res.append(p | {"peak_pct": 100.0 * p["peak"] / K_LUMP, "direction": "+x" if x[b - 1] > x[a] else "−x"})

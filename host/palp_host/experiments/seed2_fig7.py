@@ -2,7 +2,7 @@
 applied normal to the surface, the F/T sensor at (40, 50) mm; in F/T mode and sensorless.
 
 One session per sensing mode pressing the lattice points one after the other (1.2 N along
-−normal). Per point: the median over the hold (true force ≥ 1 N) of |detected − true contact
+−normal, neighbour to neighbour). Per point: the median over the hold (true force ≥ 1 N) of |detected − true contact
 point|. Metrics: max and mean over the points, against DESIGN.md's ≤ 0.5 mm (F/T) and ≤ 1.0 mm
 (sensorless) at ≥ 1 N. The full run presses every other lattice point (31 of 61, a checkerboard
 that keeps the paper's three named points (40, 60), (20, 60), (60, 20)) to stay within a couple
@@ -34,11 +34,26 @@ def chosen_points(quick: bool) -> tuple[np.ndarray, np.ndarray]:
         keep = np.ones(len(pts), bool)
     else:
         keep = (np.round((fx[:, 0] + fx[:, 1]) / 10.0).astype(int) % 2) == 0
-    return pts[keep], normals[keep]
+    pts, normals, fx = pts[keep], normals[keep], fx[keep]
+    order = serpentine(fx)
+    return pts[order], normals[order]
+
+
+def serpentine(xy: np.ndarray) -> np.ndarray:
+    """Index order visiting the lattice row by row (y), alternating x direction, so each hop is to
+    a neighbour: the finger moves between presses in a straight line, and a hop across the
+    whole dome would cut through the model."""
+    rows = sorted(set(np.round(xy[:, 1], 6)))
+    order = []
+    for i, y in enumerate(rows):
+        idx = np.flatnonzero(np.isclose(xy[:, 1], y))
+        idx = idx[np.argsort(xy[idx, 0])]
+        order += list(idx[::-1] if i % 2 else idx)
+    return np.asarray(order, dtype=int)
 
 
 def scenario(sensing: str, pts: np.ndarray, normals: np.ndarray) -> str:
-    per_point = 0.3 + 0.4 + 0.2 + 1.0
+    per_point = 0.25 + 0.35 + 0.2 + 0.8
     start = pts[0] + 10.0 * normals[0]
     text = seed2_common.header(f"seed 2 Fig. 7: lattice, {sensing}", len(pts) * per_point + 1.0, sensing=sensing) + f"""
 [tissue]
@@ -49,7 +64,7 @@ ratio_xyz = [1.0, 1.0, 1.0]
 [finger]
 start_mm = [{start[0]:.2f}, {start[1]:.2f}, {start[2]:.2f}]
 approach_speed_mm_s = 100.0
-touch_speed_mm_s = 30.0
+touch_speed_mm_s = 40.0
 """
     for p, n in zip(pts, normals, strict=False):
         text += f"""
@@ -58,10 +73,10 @@ kind = "press"
 point_mm = [{p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}]
 direction = [{-n[0]:.5f}, {-n[1]:.5f}, {-n[2]:.5f}]
 force_n = {FORCE_N}
-ramp_s = 0.3
-hold_s = 0.4
+ramp_s = 0.25
+hold_s = 0.35
 release_s = 0.2
-standoff_mm = 4.0
+standoff_mm = 6.0
 """
     return text
 
