@@ -6,6 +6,8 @@ A log whose writer was killed has no summary section; every reader here refuses 
 from __future__ import annotations
 
 import json
+import struct
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator
@@ -105,11 +107,71 @@ def _corrupt(path: Path, exc: BaseException) -> LogReadError:
     return LogReadError(f"{path}: corrupted data ({type(exc).__name__}: {exc}); {_recover_hint(path)}")
 
 
+_CHUNK_OPCODE = 0x06
+
+
+def check_chunks(fh, summary, path: Path) -> None:
+    """Every chunk the summary indexes must start with a chunk record of the indexed length.
+
+    The indexed reader trusts these offsets and lengths; a damaged header would otherwise be
+    skipped in silence (a replay of part of a log) or fail deep in the decompressor. Cheap: two
+    fields read per chunk, nothing decompressed."""
+    for i, ci in enumerate(summary.chunk_indexes):
+        fh.seek(ci.chunk_start_offset)
+        head = fh.read(9)
+        if len(head) < 9:
+            raise LogReadError(f"{path}: chunk {i} at byte {ci.chunk_start_offset} lies past the end of the "
+                               f"file; {_recover_hint(path)}")
+        opcode, length = head[0], struct.unpack("<Q", head[1:])[0]
+        if opcode != _CHUNK_OPCODE or length + 9 != ci.chunk_length:
+            raise LogReadError(f"{path}: chunk {i} at byte {ci.chunk_start_offset} is damaged (record "
+                               f"0x{opcode:02x} of {length} bytes, the index says a chunk of "
+                               f"{ci.chunk_length - 9}); {_recover_hint(path)}")
+
+
+def _decompress(compression: str, data: bytes, size: int) -> bytes:
+    if compression == "":
+        return data
+    if compression == "zstd":
+        import zstandard
+
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    if compression == "lz4":
+        import lz4.frame
+
+        return lz4.frame.decompress(data)
+    raise ValueError(f"unknown chunk compression {compression!r}")
+
+
+def verify_chunks(fh, summary, path: Path) -> None:
+    """Decompress every chunk and check its size and CRC against its own header.
+
+    What ``info`` runs so that damage inside a chunk (which the summary cannot show) is named
+    before anyone trusts the log; fast, since nothing is parsed into messages."""
+    for i, ci in enumerate(summary.chunk_indexes):
+        fh.seek(ci.chunk_start_offset + 9)
+        body = fh.read(ci.chunk_length - 9)
+        try:
+            _t0, _t1, size, crc = struct.unpack_from("<QQQI", body, 0)
+            (n,) = struct.unpack_from("<I", body, 28)
+            compression = body[32:32 + n].decode()
+            (rlen,) = struct.unpack_from("<Q", body, 32 + n)
+            data = _decompress(compression, body[40 + n:40 + n + rlen], size)
+        except Exception as exc:  # zstd/lz4/struct errors all mean the chunk is damaged
+            raise LogReadError(f"{path}: chunk {i} at byte {ci.chunk_start_offset} does not decompress "
+                               f"({type(exc).__name__}: {exc}); {_recover_hint(path)}") from None
+        if len(data) != size or (crc and zlib.crc32(data) != crc):
+            raise LogReadError(f"{path}: chunk {i} at byte {ci.chunk_start_offset} fails its size/CRC "
+                               f"check; {_recover_hint(path)}")
+
+
 def read_info(path: str | Path, *, events_topic: str = "/events") -> LogInfo:
     """Channels, counts, time span, metadata, attachments and the events of a log."""
     p = check_file(path)
     with p.open("rb") as fh:
         reader, summary = _reader(fh)
+        check_chunks(fh, summary, p)
+        verify_chunks(fh, summary, p)
         stats = summary.statistics
         counts = dict(stats.channel_message_counts) if stats else {}
         channels = []
@@ -127,7 +189,7 @@ def read_info(path: str | Path, *, events_topic: str = "/events") -> LogInfo:
                     ev = json.loads(msg.data)
                     ev["t_s"] = msg.log_time / 1e9
                     events.append(ev)
-        except (McapError, ValueError, OSError, EOFError) as exc:
+        except Exception as exc:  # zstd/lz4 errors, struct errors, bad JSON: all mean corruption
             raise _corrupt(p, exc) from None
         return LogInfo(
             path=str(p), bytes=p.stat().st_size,
@@ -148,7 +210,8 @@ def iter_records(path: str | Path, topics: Iterable[str] | None = None,
     """
     p = check_file(path)
     with p.open("rb") as fh:
-        reader, _summary = _reader(fh)
+        reader, summary = _reader(fh)
+        check_chunks(fh, summary, p)
         pending = 0
         try:
             for _schema, channel, msg in reader.iter_messages(topics=list(topics) if topics else None,

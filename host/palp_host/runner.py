@@ -31,6 +31,7 @@ class RunOptions:
     fd: bool | None = None
     data_bitrate: int | None = None
     secret_key: bytes | None = None
+    clear_faults: bool = False
 
 
 def host_surface(scenario):
@@ -117,7 +118,12 @@ def run_session(opts: RunOptions, status=None, notify=None) -> dict:
             if scenario.mesh_path is not None:
                 attachments.append((scenario.mesh_path.name, "application/octet-stream",
                                     scenario.mesh_path.read_bytes()))
-            log = LogWriter(opts.log_path, metadata=log_metadata(scenario, rig), attachments=attachments)
+            # In lockstep nothing waits for the loop, so when the writer thread falls behind the
+            # loop waits for it (lossless): every frame sent is a frame logged. Against a board,
+            # or paced to the wall clock, the loop must never wait: the log drops and counts.
+            lockstep = simboard is not None and not scenario.session.pace_realtime
+            log = LogWriter(opts.log_path, metadata=log_metadata(scenario, rig), attachments=attachments,
+                            lossless=lockstep)
             log.write_scene(scene_source, offset_mm=scenario.model.mesh_offset_mm)
 
             # Frames are stamped on the board's clock in simulation (the plant's time, cheap to
@@ -135,8 +141,12 @@ def run_session(opts: RunOptions, status=None, notify=None) -> dict:
                 notify(f"live view: in the Foxglove app, open a connection to {live.url}")
         transport = Transport(TapBus(bus, tap), node=scenario.session.node, fd=scenario.session.fd,
                               secret_key=opts.secret_key)
-        link = SimLink(simboard, transport) if simboard is not None else BusLink(transport)
-        session = Session(scenario, transport, pipeline, link, log=log, live=live, status=status)
+        if simboard is not None:
+            link = SimLink(simboard, transport, pace=scenario.session.pace_realtime)
+        else:
+            link = BusLink(transport)
+        session = Session(scenario, transport, pipeline, link, log=log, live=live, status=status,
+                          clear_faults=opts.clear_faults)
         summary = session.run()
     finally:
         if log is not None:

@@ -10,6 +10,7 @@ The loop thread only computes and enqueues: logging happens on the writer's own 
 from __future__ import annotations
 
 import gc
+import math
 import signal
 import time
 from dataclasses import dataclass, field
@@ -21,9 +22,15 @@ from palp_protocol import frames
 from palp_protocol.generated import palpation as mav
 from palp_protocol.transport import ProtocolError
 
-FAULT_NAMES = {v: k.removeprefix("PALP_FAULT_CODE_").lower() for k, v in vars(mav).items()
-               if k.startswith("PALP_FAULT_CODE_") and isinstance(v, int)}
+FAULT_NAMES = {v: k.removeprefix("PALP_FAULT_").lower() for k, v in vars(mav).items()
+               if k.startswith("PALP_FAULT_") and not k.startswith("PALP_FAULT_CODE") and isinstance(v, int)}
 BOARD_TICKS_MASK = (1 << 30) - 1
+STATUS_NAMES = {v: k.removeprefix("PALP_STATUS_").lower() for k, v in vars(mav).items()
+                if k.startswith("PALP_STATUS_") and isinstance(v, int) and v and v & (v - 1) == 0}
+
+
+def status_names(status: int) -> list[str]:
+    return [name for bit, name in sorted(STATUS_NAMES.items()) if status & bit]
 RESULT_NAMES = {v: k.removeprefix("PALP_RESULT_") for k, v in vars(mav).items()
                 if k.startswith("PALP_RESULT_") and isinstance(v, int)}
 
@@ -40,12 +47,24 @@ class SimLink:
 
     lockstep = True
 
-    def __init__(self, simboard, transport):
+    def __init__(self, simboard, transport, pace: bool = False, wall_clock=time.perf_counter):
         self.simboard = simboard
         self.transport = transport
+        self.pace = pace
+        self.clock = wall_clock
+        self._wall0 = None
 
     def pump(self, timeout_s: float) -> list:
         self.simboard.step()
+        if self.pace:
+            # Interactive runs: hold the simulation to the wall clock (sleeping only when more
+            # than 2 ms ahead, since sleeps are coarse).
+            now = self.clock()
+            if self._wall0 is None:
+                self._wall0 = now - self.simboard.plant.t
+            ahead = self._wall0 + self.simboard.plant.t - now
+            if ahead > 0.002:
+                time.sleep(ahead)
         return self.transport.poll(0.0)
 
     def truth(self):
@@ -70,46 +89,79 @@ class BusLink:
 # --------------------------------------------------------------------------- stats
 
 
+class ComputeHistogram:
+    """Cycle compute times in fixed memory: log-spaced bins from 1 us to 10 s (1 % wide), so a
+    day-long session costs the same as a second (a list of every sample grew the soak's RSS)."""
+
+    BINS = 1600
+
+    def __init__(self):
+        self.counts = np.zeros(self.BINS, dtype=np.int64)
+        self.n = 0
+        self.max_us = 0.0
+        self.last_us = 0.0
+        self._scale = self.BINS / math.log(1e7)
+
+    def add(self, us: float) -> None:
+        self.last_us = us
+        if us > self.max_us:
+            self.max_us = us
+        i = int(math.log(max(us, 1.0)) * self._scale)
+        self.counts[min(i, self.BINS - 1)] += 1
+        self.n += 1
+
+    def quantile_us(self, q: float) -> float:
+        """Upper edge of the bin holding quantile q (within 1 % of the true value)."""
+        i = int(np.searchsorted(np.cumsum(self.counts), q * self.n, side="left"))
+        return min(math.exp((i + 1) / self._scale), self.max_us)
+
+
 @dataclass
 class LoopStats:
     """Per-cycle deadline accounting."""
 
     period_s: float
     cycles: int = 0
-    compute_us: list = field(default_factory=list)
+    compute: ComputeHistogram = field(default_factory=ComputeHistogram)
     deadline_misses: int = 0
     missed_telemetry: int = 0
+    duplicate_telemetry: int = 0
     out_of_order: int = 0
-    late_setpoints_board: int = 0
     contact_cycles: int = 0
     k_target_sum: float = 0.0
     k_realized_sum: float = 0.0
     k_samples: int = 0
     last_seq: int | None = None
 
-    def telemetry_seq(self, seq: int) -> None:
+    def telemetry_seq(self, seq: int) -> bool:
+        """Account for a telemetry sequence number; False for a duplicate or a stale frame,
+        which the host must not run a cycle on (it would act twice, or on the past)."""
         if self.last_seq is not None:
             gap = (seq - self.last_seq) & 0xFFFF
-            if gap == 0 or gap > 0x8000:
+            if gap == 0:
+                self.duplicate_telemetry += 1
+                return False
+            if gap > 0x8000:
                 self.out_of_order += 1
-            elif gap > 1:
+                return False
+            if gap > 1:
                 self.missed_telemetry += gap - 1
         self.last_seq = seq
+        return True
 
     def cycle(self, compute_s: float) -> bool:
         self.cycles += 1
-        self.compute_us.append(compute_s * 1e6)
+        self.compute.add(compute_s * 1e6)
         late = compute_s > self.period_s
         if late:
             self.deadline_misses += 1
         return late
 
     def percentiles(self) -> dict:
-        if not self.compute_us:
+        if not self.compute.n:
             return {"median_us": None, "p99_us": None, "max_us": None}
-        a = np.asarray(self.compute_us)
-        return {"median_us": float(np.median(a)), "p99_us": float(np.percentile(a, 99)),
-                "max_us": float(a.max())}
+        return {"median_us": self.compute.quantile_us(0.5), "p99_us": self.compute.quantile_us(0.99),
+                "max_us": self.compute.max_us}
 
 
 # --------------------------------------------------------------------------- session
@@ -123,7 +175,7 @@ class Session:
     """
 
     def __init__(self, scenario, transport, pipeline, link, *, log=None, live=None, status=None,
-                 wall_clock=time.perf_counter):
+                 wall_clock=time.perf_counter, clear_faults=False):
         self.scenario = scenario
         self.transport = transport
         self.pipeline = pipeline
@@ -132,6 +184,7 @@ class Session:
         self.live = live
         self.status = status
         self.clock = wall_clock
+        self.clear_faults = clear_faults
         cfg = scenario.session
         self.period_s = 1.0 / cfg.rate_hz
         self.stats = LoopStats(self.period_s)
@@ -143,6 +196,9 @@ class Session:
         self.setpoint_seq = 0
         self.stop_requested = False
         self.stop_reason = "duration reached"
+        self.armed = False
+        self._board_down = None  # (status, board time) when an armed board stopped being armed
+        self.telemetry_frames = 0
         self._last_status = 0.0
         self._last_tel = None
         self._last_cycle = None
@@ -205,8 +261,9 @@ class Session:
                 raise SessionError(f"timed out after {timeout_s:g} s waiting for {what}")
 
     def _passive_telemetry(self, tel) -> None:
-        self._note_time(tel)
-        self._last_tel = tel
+        if self.stats.telemetry_seq(tel.seq):
+            self._note_time(tel)
+            self._last_tel = tel
 
     def _note_time(self, tel) -> None:
         # Board time counts modulo 2^30 us (MicroPython's ticks period): unwrap by accumulating
@@ -215,7 +272,10 @@ class Session:
             self.board_t0_us = tel.t_us
             self._board_elapsed_us = 0
         else:
-            self._board_elapsed_us += (tel.t_us - self._board_last_us) & BOARD_TICKS_MASK
+            step = (tel.t_us - self._board_last_us) & BOARD_TICKS_MASK
+            if step > BOARD_TICKS_MASK // 2:  # backwards: never let board time run back
+                return
+            self._board_elapsed_us += step
         self._board_last_us = tel.t_us
         self.board_t_s = self._board_elapsed_us * 1e-6
 
@@ -241,26 +301,68 @@ class Session:
         fw = v.firmware_version
         return f"{fw >> 16}.{(fw >> 8) & 0xFF}.{fw & 0xFF}"
 
+    COMMAND_ATTEMPTS = 3
+
     def _command(self, send, name: str, timeout_s: float = 0.5, on_telemetry=None, abortable=True) -> None:
-        """Send a command (``send()`` returns its request id) and wait for an ACCEPTED ack."""
-        try:
-            request_id = send()
-        except ProtocolError as exc:
-            raise SessionError(str(exc)) from None
+        """Send a command (``send()`` returns its request id) and wait for an ACCEPTED ack.
+
+        A lost frame must not fail the session: the command is re-sent (ARM, DISARM and
+        CLEAR_FAULT are idempotent on the board) up to COMMAND_ATTEMPTS times, each waiting
+        timeout_s / attempts."""
         acks = self.transport.acks
-        self._wait_for(lambda: request_id in acks, timeout_s, f"the board's ack to {name}", on_telemetry,
-                       abortable)
-        ack = acks.pop(request_id)
+        sent = []
+        for attempt in range(self.COMMAND_ATTEMPTS):
+            try:
+                sent.append(send())
+            except ProtocolError as exc:
+                raise SessionError(str(exc)) from None
+            try:
+                self._wait_for(lambda: any(r in acks for r in sent), timeout_s / self.COMMAND_ATTEMPTS,
+                               f"the board's ack to {name}", on_telemetry, abortable)
+                break
+            except SessionError:
+                if attempt == self.COMMAND_ATTEMPTS - 1 or (self.stop_requested and abortable):
+                    raise
+                self._event("warning", "host", "command_retry", f"no ack to {name}: sending it again")
+        ack = acks.pop(next(r for r in sent if r in acks))
+        for r in sent:
+            acks.pop(r, None)
         if ack.result != mav.PALP_RESULT_ACCEPTED:
             reason = RESULT_NAMES.get(ack.result, str(ack.result))
             raise SessionError(f"board refused {name}: {reason} (detail {ack.result_param})")
 
-    # ----------------------------------------------------------------- the loop
+    FAULT_GRACE_S = 0.05
+
+    def _check_armed(self, tel) -> None:
+        """Once armed, every telemetry frame must say so. A board that latched a fault, or reset,
+        stops the session (it re-arms only on an explicit request) after FAULT_GRACE_S of board
+        time, so the board's fault reports (their causes) reach the summary and the log."""
+        if not self.armed or self._board_down is not None or tel.status & mav.PALP_STATUS_ARMED:
+            return
+        self.armed = False  # nothing to disarm: the board already is
+        self._board_down = (tel.status, self.board_t_s)
+        self._event("fault", "host", "board_not_armed",
+                    f"board reports {', '.join(status_names(tel.status)) or 'no status bits'}")
+
+    def _board_down_error(self) -> SessionError:
+        status, _ = self._board_down
+        names = ", ".join(status_names(status)) or "no status bits"
+        if status & mav.PALP_STATUS_FAULT_LATCHED:
+            causes = "; ".join(f["text"] for f in self.faults if f["source"] == "board") or names
+            return SessionError(f"board latched a fault ({names}): {causes}; clear it with "
+                                "`palp-host run --clear-faults` once the cause is fixed")
+        return SessionError(f"board is no longer armed ({names}): it reset or disarmed itself")
 
     def _cycle(self, tel) -> None:
         """One host cycle, triggered by one telemetry frame."""
+        self._check_armed(tel)
+        if not self.stats.telemetry_seq(tel.seq):
+            return  # a duplicate or a stale frame: acting on it would act twice, or on the past
         self._note_time(tel)
-        self.stats.telemetry_seq(tel.seq)
+        self.telemetry_frames += 1
+        if self._board_down is not None:
+            self._last_tel = tel  # the board is not listening: no set-points, only its reports
+            return
         t0 = self.clock()
         cycle = self.pipeline.step(tel, self.period_s)
         self.setpoint_seq = (self.setpoint_seq + 1) & 0xFFFF
@@ -285,7 +387,7 @@ class Session:
         self._write(topics.SETPOINT, topics.setpoint_record(sp))
         for topic, record in topics.cycle_records(cycle):
             self._write(topic, record)
-        self._write(topics.CYCLE, {"compute_us": self.stats.compute_us[-1], "late": late,
+        self._write(topics.CYCLE, {"compute_us": self.stats.compute.last_us, "late": late,
                                    "missed_telemetry": self.stats.missed_telemetry})
         truth = self.link.truth()
         if truth is not None:
@@ -321,9 +423,11 @@ class Session:
         silent_ticks = 0
         last_tel_wall = self.clock()
         while self.board_t_s < run_end_s and not self.stop_requested:
-            before = self.stats.cycles
+            before = self.telemetry_frames
             self._handle(self.link.pump(self.period_s), self._cycle)
-            if self.stats.cycles != before:
+            if self._board_down is not None and self.board_t_s - self._board_down[1] >= self.FAULT_GRACE_S:
+                raise self._board_down_error()
+            if self.telemetry_frames != before:
                 silent_ticks = 0
                 last_tel_wall = self.clock()
             else:
@@ -346,7 +450,6 @@ class Session:
             old_handler = signal.signal(signal.SIGINT, lambda *_: self.request_stop("interrupted (Ctrl-C)"))
         except ValueError:  # not the main thread: Ctrl-C is the caller's business
             pass
-        armed = False
         error = None
         # Everything allocated so far lives for the whole session: move it out of the collector's
         # reach, so a full collection (~100 ms in this process) cannot stall a 1 kHz cycle.
@@ -358,8 +461,11 @@ class Session:
             # by valid set-points, so the board must see them the moment it arms.
             self._wait_for(lambda: self._last_tel is not None, 0.5, "first telemetry")
             self.pipeline.reset()  # the reference model starts at rest at the measured pose
+            if self.clear_faults:
+                self._command(self.transport.clear_fault, "CLEAR_FAULT", on_telemetry=self._passive_telemetry)
+                self._event("info", "host", "clear_fault", "latched faults cleared on request")
             self._command(self.transport.arm, "ARM", on_telemetry=self._cycle)
-            armed = True
+            self.armed = True
             self._event("info", "host", "armed", "board armed")
             # The pipeline tares itself after a fixed number of cycles at rest (so a replay of the
             # telemetry tares at the same cycle); with auto-tare off the session tares after settle_s.
@@ -382,7 +488,7 @@ class Session:
             error = str(exc)
             self._event("error", "host", type(exc).__name__, error)
         finally:
-            if armed:
+            if self.armed:
                 try:
                     self._command(self.transport.disarm, "DISARM", timeout_s=0.2,
                                   on_telemetry=self._passive_telemetry, abortable=False)
@@ -416,6 +522,7 @@ class Session:
             "deadline_misses": s.deadline_misses,
             "missed_telemetry": s.missed_telemetry,
             "out_of_order_telemetry": s.out_of_order,
+            "duplicate_telemetry": s.duplicate_telemetry,
             "contact_fraction": round(s.contact_cycles / s.cycles, 3) if s.cycles else 0.0,
             "mean_k_target_n_per_mm": (s.k_target_sum / s.k_samples) if s.k_samples else None,
             "mean_k_realized_n_per_mm": (s.k_realized_sum / s.k_samples) if s.k_samples else None,

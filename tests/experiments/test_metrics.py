@@ -147,3 +147,12 @@ def test_moving_median_removes_a_spike():
     x = np.ones(21)
     x[10] = 100.0
     assert metrics.moving_median(x, 5)[10] == 1.0
+
+
+def test_gr_frequency_response_is_unity_at_dc():
+    assert metrics.gr_frequency_response(1e-6)["gain"] == pytest.approx(1.0)
+
+
+def test_gr_frequency_response_at_half_a_hertz():
+    # C / ((jω)³ + A (jω)² + B jω + C) with ω = π: 1400 / (1025.0 + 1257.1j)
+    assert metrics.gr_frequency_response(0.5)["gain"] == pytest.approx(1400 / abs(1025.0 + 1257.1j), rel=1e-3)

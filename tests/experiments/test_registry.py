@@ -25,8 +25,15 @@ def test_unknown_experiment_names_the_known_ones():
 
 
 def _scenarios():
-    from palp_host.experiments import (seed1_fig8, seed1_fig9, seed1_fig11, seed2_fig7, seed2_fig10,
-                                       seed2_fig11, seed2_fig12)
+    from palp_host.experiments import (
+        seed1_fig8,
+        seed1_fig9,
+        seed1_fig11,
+        seed2_fig7,
+        seed2_fig10,
+        seed2_fig11,
+        seed2_fig12,
+    )
     from palp_host.experiments.seed1_compliance import scenario as trip_scenario
 
     pts, normals = seed2_fig7.chosen_points(True)
@@ -57,9 +64,9 @@ def test_seed2_scenarios_use_the_regulator_and_seed1_the_servo_valve():
 
 
 def test_lattice_points_sit_on_the_placed_mesh():
+    import palp_data
     from palp_host.experiments import seed2_common
     from palp_host.meshio import load_mesh
-    import palp_data
 
     mesh = load_mesh(palp_data.path("meshes", "breast.stl"))
     mesh.apply_translation(seed2_common.MESH_OFFSET_MM)
@@ -101,3 +108,32 @@ def test_experiment_list_json():
 def test_experiment_run_unknown_name_is_a_usage_error():
     r = CliRunner().invoke(experiment_command, ["run", "nope"])
     assert r.exit_code == 2 and "unknown experiment" in r.output
+
+
+def test_lattice_order_hops_only_to_neighbours():
+    from palp_host.experiments import seed2_fig7
+
+    pts, _ = seed2_fig7.chosen_points(False)
+    hops = np.linalg.norm(np.diff(pts[:, :2], axis=0), axis=1)
+    assert hops.max() <= 30.0
+
+
+def test_lump_passes_split_a_reciprocating_trace_into_crossings():
+    from palp_host.experiments import seed2_fig12
+
+    t = np.arange(0.0, 8.0, 0.001)
+    x = 25.0 * np.sin(2 * np.pi * t / 8.0 - np.pi / 2)  # −25 → +25 → −25
+    assert len(seed2_fig12.passes(x, -10.0, 10.0)) == 2
+
+
+def test_lump_passes_ignore_travel_that_misses_the_lump():
+    from palp_host.experiments import seed2_fig12
+
+    x = np.linspace(-25.0, -12.0, 4000)
+    assert seed2_fig12.passes(x, -10.0, 10.0) == []
+
+
+def test_shipped_experiment_scenarios_match_the_code():
+    from palp_host.experiments.export import main
+
+    assert main(["--check"]) == 0

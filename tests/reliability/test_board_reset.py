@@ -28,9 +28,6 @@ def test_a_reboot_mid_session_raises_nothing_out_of_the_session(make_rig):
     assert summary["cycles"] > 0 and "faults" in summary
 
 
-@pytest.mark.xfail(strict=True, reason="Session ignores what shows a reboot (telemetry seq back to 0, the ARMED "
-                   "status bit gone, an unsolicited PALP_VERSION): it runs on against a disarmed board, sends "
-                   "set-points nobody applies and reports ok; it should record the reboot and end the session")
 def test_the_host_notices_the_reboot_and_ends_the_session(make_rig):
     rig = make_rig(RESET)
     summary = rig.session().run()

@@ -61,9 +61,6 @@ def test_lost_set_points_trip_the_watchdog_and_the_host_hears_why(make_rig):
     assert any("watchdog" in f["text"] for f in s["faults"] if f["source"] == "board"), s["faults"]
 
 
-@pytest.mark.xfail(strict=True, reason="session.Session._note_time unwraps board time modulo 2^30 us by adding "
-                   "(t_us - last) & mask: one reordered (older) telemetry frame adds ~1074 s, so the session "
-                   "ends at once with 'duration reached'; an older t_us must be ignored, not wrapped")
 def test_reordered_telemetry_does_not_cut_the_session_short(make_rig):
     rig, s = _run(make_rig, with_faults(seed=4, board_bus=dict(reorder_rate=0.1, directions="tx", start_s=START)))
     cfg = rig.scenario.session
@@ -71,16 +68,11 @@ def test_reordered_telemetry_does_not_cut_the_session_short(make_rig):
     assert s["cycles"] >= 0.9 * cfg.duration_s * cfg.rate_hz
 
 
-@pytest.mark.xfail(strict=True, reason="session.Session._cycle runs a pipeline step and sends a set-point for "
-                   "every telemetry frame, also a duplicate (same seq): the reference model then advances "
-                   "twice per board period; a repeated seq must be counted and skipped")
 def test_duplicated_telemetry_runs_one_host_cycle(make_rig):
     rig, s = _run(make_rig, with_faults(seed=4, board_bus=dict(duplicate_rate=0.2, directions="tx", start_s=START)))
     assert s["cycles"] <= s["frames"]["telemetry"] - rig.installed.board_bus.counters["duplicated"]
 
 
-@pytest.mark.xfail(strict=True, reason="control-plane commands are sent once and never retried: one lost ARM "
-                   "or its ack (5 % drop rate) fails the session with 'timed out waiting for the ack to ARM'")
 def test_a_lossy_bus_does_not_fail_the_handshake(make_rig):
     _, s = _run(make_rig, with_faults(seed=2, board_bus=dict(drop_rate=0.05), host_bus=dict(drop_rate=0.05)))
     assert s["ok"], s["error"]

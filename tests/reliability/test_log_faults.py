@@ -19,7 +19,8 @@ FAULTS = with_faults(encoder_jump_at_s=0.4, encoder_jump_link=2,
 @pytest.fixture(scope="module")
 def faulty_log(tmp_path_factory):
     path = tmp_path_factory.mktemp("log") / "faulty.mcap"
-    log = LogWriter(path, metadata={"palp": {"scenario": "reliability"}},
+    # small chunks: the damage tests need several, whatever the wall-clock flush timing
+    log = LogWriter(path, metadata={"palp": {"scenario": "reliability"}}, chunk_size=32 * 1024,
                     attachments=[("reliability.toml", "application/toml", SCENARIO.encode())])
     rig = build(FAULTS, log=log)
     try:
@@ -72,12 +73,6 @@ def _corrupt(path: Path, tmp_path: Path, where: str) -> Path:
     return bad
 
 
-_INFO_XFAIL = pytest.mark.xfail(strict=True, reason=(
-    "logread.read_info: a zeroed compressed-stream header raises zstandard.ZstdError out of `palp-host info` "
-    "(a traceback); a zeroed chunk length goes unnoticed (info reads only the summary) and exits 0"))
-_REPLAY_XFAIL = pytest.mark.xfail(strict=True, reason=(
-    "replay: a zeroed compressed-stream header raises zstandard.ZstdError (a traceback); a zeroed chunk length "
-    "makes replay skip the rest of the log silently (407 of 701 cycles) and exit 0"))
 DAMAGES = ["truncated", "frame header", "chunk length"]
 
 
@@ -91,7 +86,7 @@ def _damaged(faulty_log, tmp_path, damage):
     return _corrupt(path, tmp_path, damage)
 
 
-@pytest.mark.parametrize("damage", [d if d == "truncated" else pytest.param(d, marks=_INFO_XFAIL) for d in DAMAGES])
+@pytest.mark.parametrize("damage", DAMAGES)
 def test_info_on_a_damaged_log_says_what_is_wrong(damage, faulty_log, tmp_path):
     bad = _damaged(faulty_log, tmp_path, damage)
     r = _cli("info", bad)
@@ -99,8 +94,7 @@ def test_info_on_a_damaged_log_says_what_is_wrong(damage, faulty_log, tmp_path):
     assert "recover" in r.output, r.output
 
 
-@pytest.mark.parametrize("damage", [d if d == "truncated" else pytest.param(d, marks=_REPLAY_XFAIL)
-                                    for d in DAMAGES])
+@pytest.mark.parametrize("damage", DAMAGES)
 def test_replay_on_a_damaged_log_says_what_is_wrong(damage, faulty_log, tmp_path):
     bad = _damaged(faulty_log, tmp_path, damage)
     r = _cli("replay", bad, "-o", tmp_path / "out.mcap")

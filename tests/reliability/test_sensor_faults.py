@@ -44,33 +44,25 @@ def test_supply_loss_latches_a_fault_and_the_board_goes_safe(make_rig):
     assert _host_texts(s)
 
 
-@pytest.mark.xfail(strict=True, reason="firmware safety.check_supply does not trip within 0.5 s of a total "
-                   "supply loss: the platform sinks out of its soft limits first and the fault is reported "
-                   "as a position limit, not as supply loss")
 def test_supply_loss_is_reported_as_supply_loss(make_rig):
     rig, s = _run(make_rig, with_faults(supply_loss_at_s=0.3), duration_s=1.0)
     assert rig.board.safety.first_code == 5  # FAULT_SUPPLY_LOSS
     assert any("supply" in t for t in _host_texts(s))
+    assert min(f["t_s"] for f in s["faults"] if f["source"] == "board") - 0.3 <= 0.5
 
 
-@pytest.mark.xfail(strict=True, reason="firmware safety.check_sensors checks only the ADC's top rail: a "
-                   "pressure reading stuck at mid-scale while its valve drives the chamber is never flagged")
 def test_pressure_sensor_stuck_mid_scale_latches_a_sensor_fault(make_rig):
     rig, _ = _run(make_rig, with_faults(pressure_stuck_at_s=AT_S, pressure_stuck_channel=0,
                                         pressure_stuck_counts=1500), duration_s=1.0)
     assert rig.board.safety.latched & ST.ST_SENSOR_FAULT
+    assert rig.in_safe_state()
 
 
-@pytest.mark.xfail(strict=True, reason="session.FAULT_NAMES looks for the prefix PALP_FAULT_CODE_, but the "
-                   "generated constants are PALP_FAULT_*: every board fault is logged with a numeric code")
 def test_the_host_names_the_fault_code(make_rig):
     _, s = _run(make_rig, with_faults(encoder_jump_at_s=AT_S, encoder_jump_link=2))
     assert "sensor" in fault_codes(s)
 
 
-@pytest.mark.xfail(strict=True, reason="Session records a board PALP_FAULT as an event and runs on: the summary "
-                   "says ok while the board sits latched in its safe state; a latched board fault should end "
-                   "the session (error naming the fault) like a lost board does")
 def test_a_latched_board_fault_ends_the_session(make_rig):
     _, s = _run(make_rig, with_faults(encoder_jump_at_s=AT_S, encoder_jump_link=2))
     assert not s["ok"] and "sensor" in (s["error"] or "")

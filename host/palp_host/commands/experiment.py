@@ -81,6 +81,8 @@ def run_cmd(name: str, out_dir: Path, as_json: bool, quick: bool, results_md: Pa
             failed.append(n)
             click.echo(f"error: {n}: {exc}", err=True)
             continue
+        except OSError as exc:  # the output folder cannot be written: no point trying the others
+            raise click.ClickException(f"{n}: cannot write results to {out_dir}: {exc}") from None
         results.append(res)
         if not as_json:
             click.echo(format_table(res) + "\n")
@@ -91,7 +93,8 @@ def run_cmd(name: str, out_dir: Path, as_json: bool, quick: bool, results_md: Pa
     if results_md is not None:
         from palp_host.experiments.report import write_results_md
 
-        write_results_md(out_dir, results_md, run_bench=bench, quick=quick)
+        cmd = f"palp-host experiment run {name} --out {out_dir}{' --quick' if quick else ''} --results-md {results_md}"
+        write_results_md(out_dir, results_md, run_bench=bench, quick=quick, command=cmd)
         click.echo(f"wrote {results_md}", err=True)
     if failed:
         sys.exit(1)

@@ -78,6 +78,8 @@ def format_summary(s: dict) -> str:
 @click.option("--no-log", is_flag=True, help="Do not write a log.")
 @click.option("--live", is_flag=True, help="Serve the session to the Foxglove app on ws://127.0.0.1:8765.")
 @click.option("--pace", is_flag=True, help="Pace a simulated run to the wall clock.")
+@click.option("--clear-faults", is_flag=True,
+              help="Clear the board's latched faults before arming (after fixing their cause).")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @click.option("--quiet", is_flag=True, help="No live status line.")
 @click.option("--interface", help="python-can interface (socketcan, pcan, ...); else python-can's config.")
@@ -85,7 +87,7 @@ def format_summary(s: dict) -> str:
 @click.option("--bitrate", type=int, help="Nominal bitrate (bit/s).")
 @click.option("--fd/--classic", "fd", default=None, help="CAN FD or classic CAN (default: the scenario's).")
 @click.option("--data-bitrate", type=int, help="CAN FD data-phase bitrate (bit/s).")
-def command(sim, scenario_path, duration, rate, seed, log_path, no_log, live, pace, as_json, quiet,
+def command(sim, scenario_path, duration, rate, seed, log_path, no_log, live, pace, clear_faults, as_json, quiet,
             interface, channel, bitrate, fd, data_bitrate):
     """Run a palpation session: handshake, arm, settle, tare, run, disarm, summary.
 
@@ -107,7 +109,7 @@ def command(sim, scenario_path, duration, rate, seed, log_path, no_log, live, pa
     opts = RunOptions(sim=sim, scenario_path=scenario_path, duration=duration, rate=rate, seed=seed,
                       log_path=None if no_log else (log_path or _default_log_path()), live=live,
                       pace=pace, interface=interface, channel=channel, bitrate=bitrate, fd=fd,
-                      data_bitrate=data_bitrate)
+                      data_bitrate=data_bitrate, clear_faults=clear_faults)
     try:
         summary = run_session(opts, status=_status_printer(not quiet and not as_json),
                               notify=lambda text: click.echo(text, err=True))

@@ -87,6 +87,13 @@ def experiment_section(res: dict, md_dir: Path) -> str:
     return "\n".join(lines)
 
 
+def _first_sentence(text: str) -> str:
+    if not text:
+        return ""
+    head = text.split(". ")[0].rstrip(".")
+    return head + (". (more below)" if len(head) < len(text.rstrip(".")) else ".")
+
+
 def summary_table(results: list[dict]) -> str:
     lines = ["| experiment | target | palp | met | why, when missed |", "|---|---|---|---|---|"]
     for res in results:
@@ -95,7 +102,7 @@ def summary_table(results: list[dict]) -> str:
                 continue
             palp = fmt(r["palp"]) + (f" {r['unit']}" if r["unit"] and r["palp"] is not None else "")
             lines.append(f"| {res['paper']}: {_cell(r['metric'])} | {_cell(r['target'])} | {_cell(palp)} | "
-                         f"{'yes' if r['met'] else '**no**'} | {_cell(r.get('why', ''))} |")
+                         f"{'yes' if r['met'] else '**no**'} | {_cell(_first_sentence(r.get('why', '')))} |")
     return "\n".join(lines)
 
 

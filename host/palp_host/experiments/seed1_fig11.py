@@ -19,8 +19,9 @@ def run(out: Path, quick: bool) -> dict:
     lag = metrics.best_lag(s.t_s[sel], k_smooth[sel], k_model[sel], max_lag_s=0.5)
     err = metrics.relative_error(k_smooth, k_model)
     err_raw = metrics.relative_error(k_real, k_model)
-    err_kd = metrics.relative_error(metrics.moving_median(np.where(sel, s.k_target, np.nan), SMOOTH_SAMPLES),
-                                    k_model)
+    kd_smooth = metrics.moving_median(np.where(sel, s.k_target, np.nan), SMOOTH_SAMPLES)
+    err_kd = metrics.relative_error(kd_smooth, k_model)
+    lag_kd = metrics.best_lag(s.t_s[sel], kd_smooth[sel], k_model[sel], max_lag_s=0.5)
     fig = draw(TRIP, s, sel, k_model, k_real, k_smooth, out, stem,
                "Fig. 11 (seed 1): compliance display, K 0.5–1.0 N/mm, sensorless")
     peak = float(max(k for k in k_smooth[sel] if k == k))
@@ -31,11 +32,13 @@ def run(out: Path, quick: bool) -> dict:
         row("peak realized stiffness", peak, "N/mm", paper="≈ 1.0 (K_max)"),
         row("lag of realized behind model", lag, "s", paper="a response lag is confirmed"),
         row("K_d at the detected point vs model, RMS", err_kd["rms_pct"], "%"),
+        row("lag of K_d at the detected point behind model (detection part)", lag_kd, "s"),
     ]
     return result(EXPERIMENT, quick=quick, rows=rows,
                   metrics={"error_smoothed": err, "error_raw": err_raw, "lag_s": lag, "peak_n_per_mm": peak,
                            "smooth_samples": SMOOTH_SAMPLES,
-                           "k_d_at_detected_point_error": err_kd},
+                           "k_d_at_detected_point_error": err_kd,
+                           "k_d_at_detected_point_lag_s": lag_kd},
                   figures=[fig], logs=[str(log)], sessions=[summary],
                   notes=["Model = Eq. 17 at the plant's true contact point; samples with the true force "
                          "≥ 0.6 N and a detected contact (press ramps excluded)."])

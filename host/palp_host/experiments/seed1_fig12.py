@@ -31,8 +31,9 @@ def run(out: Path, quick: bool) -> dict:
     why = (f"realized |f|/|Δ| differs by {c['difference']:.3f} N/mm between the peak and the flank against a noise of "
            f"{c['noise']:.3f} N/mm. Sensorless, the detected contact point scatters by {pt['rms']:.1f} mm RMS "
            f"(max {pt['max']:.0f} mm) about the true one, wider than Eq. 17's peak (s_p^¼ = {width:.1f} mm), so "
-           f"K_d at the detected point follows the peak only roughly (RMS {err_kd['rms_pct']:.0f} % off the model); "
-           "and the realized stiffness's own bias and lag (seed 1 Fig. 11) are larger than 0.1 N/mm.")
+           f"K_d at the detected point follows the peak only roughly (RMS {err_kd['rms_pct']:.0f} % off the model), "
+           f"and the realized stiffness is {err['rms_pct']:.0f} % RMS off the model (bias {err['mean_pct']:+.0f} %), "
+           "more than the 0.1/0.5 = 20 % step it should show.")
     fig = draw(TRIP, s, sel, k_model, k_real, k_smooth, out, stem,
                "Fig. 12 (seed 1): compliance display, K 0.5–0.6 N/mm, sensorless")
     rows = [

@@ -87,6 +87,7 @@ def draw(runs: list, out: Path) -> str:
             ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
     fig.suptitle("Fig. 10 (seed 2): static stiffness, F/T sensing", fontsize=10)
+    fig.subplots_adjust(wspace=0.4, top=0.85)
     return common.save_figure(fig, out / "seed2-fig10.png")
 
 

@@ -53,7 +53,7 @@ def serpentine(xy: np.ndarray) -> np.ndarray:
 
 
 def scenario(sensing: str, pts: np.ndarray, normals: np.ndarray) -> str:
-    per_point = 0.25 + 0.35 + 0.2 + 0.8
+    per_point = 0.3 + 0.4 + 0.2 + 1.1
     start = pts[0] + 10.0 * normals[0]
     text = seed2_common.header(f"seed 2 Fig. 7: lattice, {sensing}", len(pts) * per_point + 1.0, sensing=sensing) + f"""
 [tissue]
@@ -64,7 +64,7 @@ ratio_xyz = [1.0, 1.0, 1.0]
 [finger]
 start_mm = [{start[0]:.2f}, {start[1]:.2f}, {start[2]:.2f}]
 approach_speed_mm_s = 100.0
-touch_speed_mm_s = 40.0
+touch_speed_mm_s = 30.0
 """
     for p, n in zip(pts, normals, strict=False):
         text += f"""
@@ -73,10 +73,10 @@ kind = "press"
 point_mm = [{p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}]
 direction = [{-n[0]:.5f}, {-n[1]:.5f}, {-n[2]:.5f}]
 force_n = {FORCE_N}
-ramp_s = 0.25
-hold_s = 0.35
+ramp_s = 0.3
+hold_s = 0.4
 release_s = 0.2
-standoff_mm = 6.0
+standoff_mm = 4.0
 """
     return text
 
@@ -158,11 +158,13 @@ def run(out: Path, quick: bool) -> dict:
         summ = summaries[sensing]
         lim = TARGETS_MM[sensing]
         fe = summ["force_error_n"]
-        why = (f"worst at {summ['worst_point_file_mm']} mm (file coordinates). The {label} force estimate is off by "
-               f"{fe['rms']:.3f} N RMS ({fe['max']:.2f} N max) while pushing 1.2 N; Eq. 9's line moves sideways by "
-               "about (torque error)/|f|, and the error grows with the lever arm from the wrench origin "
-               + ("(the F/T sensor)." if sensing == "ft" else "(the hand origin): the observer's per-link force "
-                  "noise (pressure ADC noise × piston area, through Jᵀ) sets it, not the mesh query."))
+        why = (f"the {label} force estimate is off by {fe['rms']:.3f} N RMS ({fe['max']:.2f} N max) while pushing "
+               "1.2 N, and Eq. 9's line moves with it (a torque error over |f| shifts the line sideways). Worst "
+               f"point {summ['worst_point_file_mm']} mm (file coordinates)."
+               + (" With the F/T wrench the same mesh query is within "
+                  f"{summaries['ft']['max_mm']:.2f} mm, so the error is the observer's estimate, not the contact "
+                  "query; the pressure sensor noise alone (0.2 kPa × 68 mm² ≈ 0.014 N a chamber) is far smaller, "
+                  "so it is the observer's model error." if sensing == "sensorless" and "ft" in summaries else ""))
         rows.append(row(f"{label}: error max over points", summ["max_mm"], "mm",
                         paper="2 (max, F/T, far from the sensor)" if sensing == "ft" else "—",
                         target=f"≤ {lim:g} mm", met=summ["max_mm"] <= lim and summ["points_missed"] == 0, why=why))
