@@ -100,7 +100,7 @@ def run_session(opts: RunOptions, status=None, notify=None) -> dict:
 
             channel = virtual_channel()
             simboard = SimBoard(scenario, rig, channel, secret_key=opts.secret_key)
-            bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+            bus = simboard.host_bus(can.Bus(interface="virtual", channel=channel, receive_own_messages=False))
         else:
             from palp_host.busconfig import open_bus
 
@@ -159,4 +159,6 @@ def run_session(opts: RunOptions, status=None, notify=None) -> dict:
             simboard.close()
     if log is not None:
         summary["log"] = {"path": str(opts.log_path), **log.stats()}
+    if simboard is not None and simboard.faults is not None:
+        summary["faults_injected"] = simboard.faults.counters()
     return summary

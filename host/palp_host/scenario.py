@@ -9,8 +9,9 @@ Layout (every table optional except where the run needs it)::
     [model]      mesh file or analytic sphere, offset      -> ModelConfig
     sensing / [observer] / [contact] / [tissue] / [stiffness] / [control]
                  the host pipeline                         -> palp_host.pipeline.PipelineConfig
-    [plant] [finger]
+    [plant] [finger] [faults]
                  simulation only, validated by palp_sim when the session is simulated
+                 ([faults]: palp_sim.faults.FaultConfig, injected CAN and sensor faults)
 
 Relative paths (the mesh) resolve against the scenario file's folder, then the shipped data.
 """
@@ -97,6 +98,7 @@ class Scenario:
     finger: dict
     source_path: Path | None
     source_text: str
+    faults: dict = field(default_factory=dict)
 
     @property
     def mesh_path(self) -> Path | None:
@@ -111,7 +113,7 @@ class Scenario:
         return dataclasses.replace(self, session=from_dict(SessionConfig, table, "session"))
 
 
-_OWN_KEYS = {"name", "description", "session", "model", "plant", "finger"}
+_OWN_KEYS = {"name", "description", "session", "model", "plant", "finger", "faults"}
 
 
 def resolve_data_path(name: str, scenario_path: Path | None) -> Path:
@@ -165,7 +167,7 @@ def load_scenario(source: str | Path | None = None, *, text: str | None = None) 
         for key in ("name", "description"):
             if key in data and not isinstance(data[key], str):
                 raise ConfigError(f"{key}: expected a string, got {data[key]!r}")
-        for key in ("plant", "finger"):
+        for key in ("plant", "finger", "faults"):
             if key in data and not isinstance(data[key], dict):
                 raise ConfigError(f"{key}: expected a table, got {data[key]!r}")
         session = from_dict(SessionConfig, data.get("session", {}), "session")
@@ -179,6 +181,7 @@ def load_scenario(source: str | Path | None = None, *, text: str | None = None) 
             pipeline=pipeline,
             plant=data.get("plant", {}),
             finger=data.get("finger", {}),
+            faults=data.get("faults", {}),
             source_path=path,
             source_text=text,
         )

@@ -32,8 +32,12 @@ class SimBoard:
         from palp_fw.board import Board
         from palp_fw.ports.sim import SimPort
 
+        from palp_sim import faults as fi
+
         cfg = scenario.session
         try:
+            self.fault_cfg = from_dict(fi.FaultConfig, scenario.faults, "faults")
+            scenario = fi.apply_to_scenario(scenario, self.fault_cfg)
             plant_cfg = from_dict(palp_sim.PlantConfig, scenario.plant, "plant")
             finger_cfg = from_dict(palp_sim.FingerConfig, scenario.finger, "finger")
         except ConfigError as exc:
@@ -50,6 +54,8 @@ class SimBoard:
         self.port = SimPort(self.plant, self.bus, fd=cfg.fd)
         self.board = Board(self.port, node=cfg.node, tick_hz=int(cfg.tick_hz),
                            telemetry_every=cfg.telemetry_every, fd=cfg.fd, secret_key=secret_key)
+        # Injected faults wrap the plant and the board's bus in place (none without [faults]).
+        self.faults = fi.install(self, self.fault_cfg) if scenario.faults else None
         # The board's valve configuration is part of its setup, like its wiring: match the plant's.
         if self.board.set_param("valve_type", VALVE_TYPES[plant_cfg.valve]) != 0:
             raise ConfigError(f"plant.valve: the firmware has no valve type {plant_cfg.valve!r}")
@@ -66,6 +72,14 @@ class SimBoard:
     def start_script(self) -> None:
         """Start the finger script now (after the host has settled and tared)."""
         self.plant.finger.start(self.plant.truth().t_s)
+
+    def host_bus(self, bus: can.BusABC):
+        """The host's end of the bus, with the scenario's host-side faults if any."""
+        if self.faults is None:
+            return bus
+        from palp_sim import faults as fi
+
+        return fi.host_bus(bus, self.fault_cfg, clock=lambda: self.plant.t, tick_s=self.dt_s)
 
     def close(self) -> None:
         self.bus.shutdown()

@@ -251,8 +251,6 @@ def test_disarmed_board_ignores_setpoints(stub):
 def test_total_supply_loss_is_reported_as_supply_loss_first(valve, virtual_channel):
     # measured: detected 159 ms (servo: the closed-centre valve holds the force until the
     # chambers leak down) and 22 ms (regulator) after the supply drops to 0
-    from palp_sim.faults import set_supply_kpa
-
     r = Rig(valve, virtual_channel)
     try:
         b = r.board
@@ -260,7 +258,7 @@ def test_total_supply_loss_is_reported_as_supply_loss_first(valve, virtual_chann
         start = r.links_um()
         for k in range(800):
             if k == 300:
-                set_supply_kpa(r.plant, 0.0)
+                r.plant.set_supply_kpa(0.0)
             r.send(start)
             r.step()
         assert b.safety.first_code == sf.FAULT_SUPPLY_LOSS

@@ -301,31 +301,10 @@ class FaultyPlant:
 
     def step(self, dt_s: float) -> None:
         if not self._supply_lost and self._due(self._faults.supply_loss_at_s):
-            set_supply_kpa(self._plant, self._faults.supply_residual_kpa)
+            self._plant.set_supply_kpa(self._faults.supply_residual_kpa)
             self._supply_lost = True
             self._note(f"supply pressure lost (down to {self._faults.supply_residual_kpa:g} kPa)")
         self._plant.step(dt_s)
-
-
-def set_supply_kpa(plant, supply_kpa: float) -> None:
-    """Change the plant's supply pressure (gauge kPa) mid-run.
-
-    PLACEHOLDER: ``palp_sim.Plant`` has no public hook for this; the supply is cached as absolute
-    kPa in ``plant.ps`` and as the second entry of the sub-step constants ``plant._consts``. This
-    rewrites both and checks the layout first, so a change in the plant fails here loudly instead
-    of silently injecting nothing. Replace with ``plant.set_supply_kpa()`` once the plant has it.
-    """
-    hook = getattr(plant, "set_supply_kpa", None)
-    if callable(hook):
-        hook(supply_kpa)
-        return
-    consts = getattr(plant, "_consts", None)
-    if not isinstance(consts, tuple) or len(consts) < 2 or consts[1] != plant.ps:
-        raise RuntimeError("set_supply_kpa: the plant's supply constants are not where expected; "
-                           "palp_sim.Plant needs a set_supply_kpa() hook")
-    ps = float(supply_kpa) + plant.patm
-    plant.ps = ps
-    plant._consts = (consts[0], ps, *consts[2:])
 
 
 # --------------------------------------------------------------------------- wiring

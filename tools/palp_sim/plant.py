@@ -295,6 +295,15 @@ class Plant:
             T[2] += a[0] * f[1] - a[1] * f[0]
         return F + T
 
+    def set_supply_kpa(self, supply_kpa: float) -> None:
+        """Change the supply pressure (kPa gauge) from now on: fault injection (supply loss).
+
+        The supply is cached absolute in ``ps`` and in the sub-step constants; both change."""
+        if not (math.isfinite(supply_kpa) and 0.0 <= supply_kpa <= 1000.0):
+            raise ValueError(f"supply_kpa: {supply_kpa!r} is outside [0, 1000] kPa gauge")
+        self.ps = supply_kpa + self.patm
+        self._consts = (self._consts[0], self.ps, *self._consts[2:])
+
     def write_valves(self, counts6) -> None:
         """12-bit valve DAC counts. Servo: 2048 = centre, 4095 = full supply→chamber 1 and
         chamber 2→exhaust, 0 = the reverse. Regulator: 0…4095 = 0…500 kPa gauge head set-point."""
