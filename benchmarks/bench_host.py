@@ -22,6 +22,7 @@ import types
 
 import numpy as np
 import trimesh
+
 from palp_host.config import from_dict, load_rig
 from palp_host.contact import MeshSurface, every_polygon_intersect, wrench_line
 from palp_host.kinematics import Kinematics, cartesian_to_generalised_torque, rotation_rpy

@@ -12,6 +12,7 @@ import json
 import time
 
 import numpy as np
+
 from palp_fw import codec
 from palp_fw import mavlink as fwmav
 from palp_protocol import ctrlplane as C

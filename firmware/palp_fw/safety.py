@@ -1,7 +1,8 @@
 # Safety supervisor: watchdog, pressure limits, soft position limits, sensor plausibility,
 # supply-pressure loss. Each fault latches a status bit and queues one fault report (code, link,
 # value) for the control plane; the board goes to the configured safe state (vent or hold) and
-# stays there until an explicit CLEAR_FAULT (which succeeds only when the cause is gone).
+# stays there until an explicit CLEAR_FAULT. CLEAR_FAULT is always accepted; a cause that is
+# still present trips its check again on the next tick (docs/SAFETY.md).
 #
 # Integer-only in the tick (see control.py). Thresholds come from the parameter table through
 # configure(). The status bit values and fault codes are the dialect's (protocol/palpation.xml).

@@ -29,7 +29,7 @@ def main() -> None:
     \b
     Quick start (no board needed):
       palp-host run --sim                 a simulated palpation session
-      palp-host info palp-*.mcap          what the log holds
+      palp-host info LOG.mcap             what the log holds
     """
 
 

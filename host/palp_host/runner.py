@@ -60,6 +60,18 @@ def load_for_run(opts: RunOptions):
     return scenario
 
 
+def check_bus_budget(scenario, bitrate: int | None, data_bitrate: int | None) -> None:
+    """Refuse a rate the bus cannot carry: the simulated bus would, a real one would not."""
+    from palp_protocol.budget import bus_load
+
+    s = scenario.session
+    load = bus_load(s.rate_hz, s.fd, bitrate or 1_000_000, data_bitrate or 5_000_000)["load_pct"]
+    if load > 100.0:
+        kind = "CAN FD" if s.fd else "classic CAN"
+        raise ConfigError(f"session.rate_hz: {s.rate_hz:g} Hz of six-link traffic needs {load:.0f} % of a "
+                          f"{kind} bus (see `palp-host protocol budget`); lower the rate or use CAN FD")
+
+
 def log_metadata(scenario, rig) -> dict:
     from palp_protocol.schema import PROTOCOL_VERSION, SCHEMA_HASH
 
@@ -87,6 +99,7 @@ def run_session(opts: RunOptions, status=None, notify=None) -> dict:
 
     rig = load_rig()
     scenario = load_for_run(opts)
+    check_bus_budget(scenario, opts.bitrate, opts.data_bitrate)
     surface = host_surface(scenario)
     pipeline = Pipeline(rig, scenario.pipeline, surface)
 
@@ -109,6 +122,7 @@ def run_session(opts: RunOptions, status=None, notify=None) -> dict:
                            data_bitrate=opts.data_bitrate)
 
         tap = None
+        session_ref: list = []
         scene_source = scenario.mesh_path or surface
         if opts.log_path is not None:
             from palp_host.mcaplog import LogWriter
@@ -126,10 +140,10 @@ def run_session(opts: RunOptions, status=None, notify=None) -> dict:
                             lossless=lockstep)
             log.write_scene(scene_source, offset_mm=scenario.model.mesh_offset_mm)
 
-            # Frames are stamped on the board's clock in simulation (the plant's time, cheap to
-            # read), on the interface's receive/send time on a real bus.
+            # Frames are stamped on the board's clock like every other topic: the plant's time in
+            # simulation, the session's board time (from telemetry) on a real bus.
             def tap(direction, msg, _log=log, _plant=simboard.plant if simboard else None):
-                t = _plant.t if _plant is not None else msg.timestamp
+                t = _plant.t if _plant is not None else (session_ref[0].board_t_s if session_ref else 0.0)
                 _log.write_can(int(t * 1e9), direction, msg)
 
         if opts.live:
@@ -147,6 +161,7 @@ def run_session(opts: RunOptions, status=None, notify=None) -> dict:
             link = BusLink(transport)
         session = Session(scenario, transport, pipeline, link, log=log, live=live, status=status,
                           clear_faults=opts.clear_faults)
+        session_ref.append(session)
         summary = session.run()
     finally:
         if log is not None:

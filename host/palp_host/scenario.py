@@ -24,6 +24,7 @@ from pathlib import Path
 
 import palp_data
 from palp_host.config import ConfigError, from_dict, require_range
+from palp_protocol import ids
 
 
 @dataclass(frozen=True)
@@ -42,18 +43,22 @@ class SessionConfig:
     seed: int = 1
     """Seeds the plant's noise generators: same seed, same run."""
     settle_s: float = 0.5
-    """Time at home, armed, before the observer is tared and the finger script starts."""
+    """With the pipeline's auto-tare off (``auto_tare_after_cycles = 0``): time at home, armed,
+    before the session tares the observer. With auto-tare on (the default) the pipeline tares
+    itself after that many cycles, so that a replay tares at the same cycle; the finger script
+    starts after the tare either way."""
     pace_realtime: bool = False
     """Pace the simulated run to the wall clock (interactive use); lockstep runs flat out."""
 
     def validate(self, where: str) -> None:
         require_range(where, "duration_s", self.duration_s, 0.0, 24 * 3600.0)
-        require_range(where, "tick_hz", self.tick_hz, 100.0, 4000.0)
+        require_range(where, "tick_hz", self.tick_hz, 100.0, 2000.0)  # the firmware's tick range
         require_range(where, "rate_hz", self.rate_hz, 10.0, self.tick_hz)
         ratio = self.tick_hz / self.rate_hz
         if abs(ratio - round(ratio)) > 1e-9:
             raise ConfigError(f"{where}.rate_hz: tick_hz / rate_hz must be a whole number, got {ratio:g}")
-        require_range(where, "node", self.node, 1, 31)
+        require_range(where, "node", self.node, ids.NODE_MIN, ids.NODE_MAX)
+        require_range(where, "seed", self.seed, 0, 2**63 - 1)
         require_range(where, "settle_s", self.settle_s, 0.0, 60.0)
 
     @property

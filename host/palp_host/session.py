@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from palp_host import topics
 from palp_host.pipeline import KinematicsError, PipelineError
 from palp_protocol import frames
 from palp_protocol.generated import palpation as mav
@@ -132,20 +133,34 @@ class LoopStats:
     k_realized_sum: float = 0.0
     k_samples: int = 0
     last_seq: int | None = None
+    last_gap: int = 0  # telemetry frames missed just before the newest one
+    stale_run: int = 0
+    resyncs: int = 0
+
+    STALE_RESYNC = 3
 
     def telemetry_seq(self, seq: int) -> bool:
         """Account for a telemetry sequence number; False for a duplicate or a stale frame,
-        which the host must not run a cycle on (it would act twice, or on the past)."""
+        which the host must not run a cycle on (it would act twice, or on the past).
+
+        Several stale frames in a row are not reordering but a board that restarted its count
+        (a reset): the sequence resyncs, so the session sees the frames (and their status)."""
+        self.last_gap = 0
         if self.last_seq is not None:
             gap = (seq - self.last_seq) & 0xFFFF
             if gap == 0:
                 self.duplicate_telemetry += 1
                 return False
             if gap > 0x8000:
-                self.out_of_order += 1
-                return False
-            if gap > 1:
+                self.stale_run += 1
+                if self.stale_run < self.STALE_RESYNC:
+                    self.out_of_order += 1
+                    return False
+                self.resyncs += 1
+            elif gap > 1:
+                self.last_gap = gap - 1
                 self.missed_telemetry += gap - 1
+        self.stale_run = 0
         self.last_seq = seq
         return True
 
@@ -273,9 +288,10 @@ class Session:
             self._board_elapsed_us = 0
         else:
             step = (tel.t_us - self._board_last_us) & BOARD_TICKS_MASK
-            if step > BOARD_TICKS_MASK // 2:  # backwards: never let board time run back
-                return
-            self._board_elapsed_us += step
+            # Only accepted (in-sequence) frames get here, so a clock that went backwards has
+            # restarted (a board reset): board time holds and goes on from the new count.
+            if step <= BOARD_TICKS_MASK // 2:
+                self._board_elapsed_us += step
         self._board_last_us = tel.t_us
         self.board_t_s = self._board_elapsed_us * 1e-6
 
@@ -355,9 +371,9 @@ class Session:
 
     def _cycle(self, tel) -> None:
         """One host cycle, triggered by one telemetry frame."""
-        self._check_armed(tel)
         if not self.stats.telemetry_seq(tel.seq):
             return  # a duplicate or a stale frame: acting on it would act twice, or on the past
+        self._check_armed(tel)
         self._note_time(tel)
         self.telemetry_frames += 1
         if self._board_down is not None:
@@ -381,14 +397,13 @@ class Session:
             self._log_cycle(tel, sp, cycle, late)
 
     def _log_cycle(self, tel, sp, cycle, late: bool) -> None:
-        from palp_host import topics
-
         self._write(topics.TELEMETRY, topics.telemetry_record(tel))
         self._write(topics.SETPOINT, topics.setpoint_record(sp))
         for topic, record in topics.cycle_records(cycle):
             self._write(topic, record)
-        self._write(topics.CYCLE, {"compute_us": self.stats.compute.last_us, "late": late,
-                                   "missed_telemetry": self.stats.missed_telemetry})
+        s = self.stats
+        self._write(topics.CYCLE, topics.cycle_accounting_record(
+            tel.seq, s.compute.last_us, late, s.last_gap, s.deadline_misses, s.missed_telemetry))
         truth = self.link.truth()
         if truth is not None:
             self._write(topics.TRUTH, topics.truth_record(truth))
@@ -432,7 +447,7 @@ class Session:
                 last_tel_wall = self.clock()
             else:
                 silent_ticks += 1
-                silent = (silent_ticks > self.OFFLINE_PERIODS * cfg.telemetry_every if self.link.lockstep
+                silent = (silent_ticks >= self.OFFLINE_PERIODS * cfg.telemetry_every if self.link.lockstep
                           else self.clock() - last_tel_wall > self.OFFLINE_PERIODS * self.period_s)
                 if silent:
                     self._event("fault", "host", "board_offline",
@@ -523,6 +538,7 @@ class Session:
             "missed_telemetry": s.missed_telemetry,
             "out_of_order_telemetry": s.out_of_order,
             "duplicate_telemetry": s.duplicate_telemetry,
+            "telemetry_resyncs": s.resyncs,
             "contact_fraction": round(s.contact_cycles / s.cycles, 3) if s.cycles else 0.0,
             "mean_k_target_n_per_mm": (s.k_target_sum / s.k_samples) if s.k_samples else None,
             "mean_k_realized_n_per_mm": (s.k_realized_sum / s.k_samples) if s.k_samples else None,

@@ -31,7 +31,6 @@ class SimBoard:
         import palp_sim
         from palp_fw.board import Board
         from palp_fw.ports.sim import SimPort
-
         from palp_sim import faults as fi
 
         cfg = scenario.session
@@ -43,6 +42,11 @@ class SimBoard:
         except ConfigError as exc:
             label = scenario.source_path or scenario.name
             raise ConfigError(f"{label}: {exc}") from None
+        ft_host = list(scenario.pipeline.ft.sensor_origin_mm)
+        if plant_cfg.ft_fitted and list(plant_cfg.ft_mount_mm) != ft_host:
+            raise ConfigError(f"{scenario.source_path or scenario.name}: [plant] ft_mount_mm "
+                              f"{list(plant_cfg.ft_mount_mm)} and [ft] sensor_origin_mm {ft_host} must "
+                              "name the same sensor mount")
         if scenario.pipeline.sensing == "ft" and not plant_cfg.ft_fitted:
             raise ConfigError(f"{scenario.source_path or scenario.name}: sensing = \"ft\" needs "
                               "[plant] ft_fitted = true in simulation")
@@ -52,8 +56,12 @@ class SimBoard:
         self.plant = palp_sim.Plant(plant_cfg, rig, seed=cfg.seed, surface=self.surface, finger=finger_cfg)
         self.bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
         self.port = SimPort(self.plant, self.bus, fd=cfg.fd)
-        self.board = Board(self.port, node=cfg.node, tick_hz=int(cfg.tick_hz),
-                           telemetry_every=cfg.telemetry_every, fd=cfg.fd, secret_key=secret_key)
+        try:
+            self.board = Board(self.port, node=cfg.node, tick_hz=int(cfg.tick_hz),
+                               telemetry_every=cfg.telemetry_every, fd=cfg.fd, secret_key=secret_key)
+        except ValueError as exc:  # the firmware's own limits on what [session] asks of it
+            self.bus.shutdown()
+            raise ConfigError(f"[session]: the firmware refuses this setup: {exc}") from None
         # Injected faults wrap the plant and the board's bus in place (none without [faults]).
         self.faults = fi.install(self, self.fault_cfg) if scenario.faults else None
         # The board's valve configuration is part of its setup, like its wiring: match the plant's.

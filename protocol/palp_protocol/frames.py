@@ -245,8 +245,11 @@ def _frame(msg_id: int, node: int, payload: bytes, fd: bool) -> can.Message:
 def encode_setpoint(sp: Setpoint, node: int | None = None, fd: bool = True,
                     stroke_mm: float = STROKE_MM) -> list[can.Message]:
     """Frames for one set-point: 1 SETPOINT6 (FD) or 6 SETPOINT_LINK (classic)."""
-    node = sp.node if node is None else node
-    r = setpoint_to_raw(sp, stroke_mm)
+    return encode_raw_setpoint(setpoint_to_raw(sp, stroke_mm), sp.node if node is None else node, fd)
+
+
+def encode_raw_setpoint(r: RawSetpoint, node: int, fd: bool = True) -> list[can.Message]:
+    """Frames for set-point wire integers already clamped by :func:`setpoint_to_raw`."""
     if fd:
         payload = _STRUCT[ids.MSG_SETPOINT6].pack(r.seq, *r.ref, *r.vel, *r.force_ff, r.mode, r.flags)
         return [_frame(ids.MSG_SETPOINT6, node, payload, True)]

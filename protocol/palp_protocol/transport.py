@@ -79,7 +79,7 @@ class Transport:
 
     def send_setpoint(self, sp: frames.Setpoint) -> frames.RawSetpoint:
         raw = frames.setpoint_to_raw(sp, self.stroke_mm)
-        self._send(frames.encode_setpoint(sp, node=self.node, fd=self.fd, stroke_mm=self.stroke_mm))
+        self._send(frames.encode_raw_setpoint(raw, self.node, self.fd))
         self.classic.last_setpoint_seq = raw.seq
         return raw
 

@@ -16,8 +16,6 @@ def wheel(tmp_path_factory):
         [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(out), str(ROOT)],
         capture_output=True, text=True, timeout=300,
     )
-    if proc.returncode != 0 and "No module named" in proc.stderr and "setuptools" in proc.stderr:
-        pytest.skip("setuptools is not installed in this environment")
     assert proc.returncode == 0, proc.stderr
     (whl,) = out.glob("palp-*.whl")
     with zipfile.ZipFile(whl) as z:

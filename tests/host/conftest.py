@@ -3,6 +3,7 @@ import types
 
 import numpy as np
 import pytest
+
 from palp_host.config import load_rig
 from palp_host.kinematics import Kinematics
 

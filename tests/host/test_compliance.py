@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+
 from palp_host.compliance import Compliance, ComplianceConfig, realized_stiffness
 
 

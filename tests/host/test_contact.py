@@ -6,6 +6,7 @@ import pytest
 import trimesh
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+
 from palp_host.contact import (
     ContactConfig,
     ContactDetector,

@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+
 from palp_host.config import from_dict
 from palp_host.kinematics import cartesian_to_generalised_torque, rotation_rpy
 from palp_host.observer import (

@@ -4,6 +4,7 @@ import tomllib
 
 import numpy as np
 import pytest
+
 from palp_host.config import ConfigError, from_dict
 from palp_host.contact import SphereSurface
 from palp_host.kinematics import cartesian_to_generalised_torque, rotation_rpy
@@ -250,6 +251,7 @@ def test_reset_restarts_the_reference_model_at_the_given_pose(rig):
 
 def test_mesh_contact_is_found_in_the_platform_frame_at_a_tilted_pose(rig):
     import trimesh
+
     from palp_host.contact import MeshSurface
 
     box = trimesh.creation.box(extents=[60.0, 60.0, 40.0])

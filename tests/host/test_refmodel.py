@@ -1,6 +1,7 @@
 """The G_r reference model of Eq. 5, discretised exactly (zero-order hold)."""
 import numpy as np
 import pytest
+
 from palp_host.config import ConfigError, from_dict
 from palp_host.refmodel import ReferenceModel, RefModelConfig, expm, zoh_discretise
 

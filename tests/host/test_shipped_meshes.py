@@ -2,13 +2,13 @@
 import json
 
 import numpy as np
-import palp_data
 import pytest
+
+import palp_data
 from palp_host.contact import MeshSurface, SphereSurface, wrench_line
 from palp_host.meshio import load_mesh
 
 MESHES = palp_data.path("meshes")
-needs_breast = pytest.mark.skipif(not (MESHES / "breast.dxf").is_file(), reason="breast meshes not shipped yet")
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +27,6 @@ def _normal_push(p):
     return P, wrench_line(f, np.cross(P, f))
 
 
-@needs_breast
 def test_breast_dxf_and_stl_give_the_same_contact_on_every_lattice_point(breast, lattice):
     stl, dxf = breast
     for p in lattice:
@@ -35,7 +34,6 @@ def test_breast_dxf_and_stl_give_the_same_contact_on_every_lattice_point(breast,
         np.testing.assert_allclose(stl.intersect(foot, d)[0], dxf.intersect(foot, d)[0], atol=1e-4)
 
 
-@needs_breast
 def test_breast_lattice_points_are_found_where_the_finger_presses(breast, lattice):
     stl, _ = breast
     for p in lattice:
@@ -43,7 +41,6 @@ def test_breast_lattice_points_are_found_where_the_finger_presses(breast, lattic
         np.testing.assert_allclose(stl.intersect(foot, d)[0], P, atol=0.05)
 
 
-@pytest.mark.skipif(not (MESHES / "hemisphere.stl").is_file(), reason="hemisphere mesh not shipped yet")
 def test_hemisphere_mesh_agrees_with_the_analytic_shell():
     mesh = MeshSurface(load_mesh(MESHES / "hemisphere.stl"))
     sphere = SphereSurface(85.4, upper_only=True)

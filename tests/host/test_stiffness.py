@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+
 from palp_host.stiffness import StiffnessAllocator, StiffnessConfig, ratio_from_jtj
 
 vec3 = st.tuples(*[st.floats(-1, 1) for _ in range(3)]).map(np.array)

@@ -4,6 +4,7 @@ import tomllib
 
 import numpy as np
 import pytest
+
 from palp_host.config import ConfigError, from_dict
 from palp_host.tissue import TissueConfig, TissueModel, eq17_stiffness, lump_weight
 

@@ -9,11 +9,8 @@ import pytest
 from click.testing import CliRunner
 
 from palp_host import topics
-from palp_host.logread import read_attachments, read_info, read_metadata, validate_log
-
-pytest.importorskip("palp_fw.ports.sim", reason="the simulated board is not built yet")
-
 from palp_host.cli import main  # noqa: E402
+from palp_host.logread import read_attachments, read_info, read_metadata, validate_log
 
 
 @pytest.fixture(scope="module")

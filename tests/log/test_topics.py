@@ -218,7 +218,7 @@ def test_scene_deriver_deletes_the_contact_once_when_it_ends():
 
 
 def test_the_protocols_own_frames_build_valid_records():
-    frames = pytest.importorskip("palp_protocol.frames")
+    from palp_protocol import frames
     tel = frames.Telemetry(seq=3, setpoint_seq=2, t_us=3000, status=1, mode=1, link_mm=np.full(6, 25.0),
                            p1_kpa=np.full(6, 200.0), p2_kpa=np.full(6, 190.0), wrench=None)
     sp = frames.Setpoint(seq=4, mode=1, ref=np.full(6, 25.0), vel_mm_s=np.zeros(6), force_ff_n=np.zeros(6))

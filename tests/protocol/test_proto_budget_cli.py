@@ -3,6 +3,7 @@ import json
 
 import pytest
 from click.testing import CliRunner
+
 from palp_host.commands.protocol import command
 from palp_protocol.budget import bus_load, frame_bits
 

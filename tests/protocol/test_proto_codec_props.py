@@ -5,11 +5,12 @@ import struct
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pymavlink.generator import mavparse
+
 from palp_fw import codec
 from palp_protocol import ids
 from palp_protocol.generated import palpation as mav
 from palp_protocol.schema import DIALECT_XML
-from pymavlink.generator import mavparse
 
 XML = mavparse.MAVXML(str(DIALECT_XML), wire_protocol_version=mavparse.PROTOCOL_2_0)
 MSGS = sorted(XML.message, key=lambda m: m.id)

@@ -2,6 +2,7 @@
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
 from palp_fw import codec
 from palp_fw import mavlink as fwmav
 from palp_protocol import ctrlplane as C

@@ -9,6 +9,7 @@ import struct
 import subprocess
 
 import pytest
+
 from palp_fw import codec
 from palp_fw import mavlink as fwmav
 from palp_protocol.generated import palpation as mav

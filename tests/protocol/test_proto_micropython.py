@@ -3,6 +3,7 @@
 Checks every golden vector (payloads, unsigned and signed packets) and that the real-time
 pack/unpack path allocates nothing. Skips cleanly without node or the npm package.
 """
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -12,9 +13,14 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 MJS = ROOT / "node_modules" / "@micropython" / "micropython-webassembly-pyscript" / "micropython.mjs"
 
+_MISSING = shutil.which("node") is None or not MJS.is_file()
+if _MISSING and os.environ.get("PALP_REQUIRE_MICROPYTHON") == "1":
+    raise RuntimeError("PALP_REQUIRE_MICROPYTHON=1 but node or the npm package "
+                       "@micropython/micropython-webassembly-pyscript is missing (run `npm install`)")
+
 pytestmark = [
     pytest.mark.micropython,
-    pytest.mark.skipif(shutil.which("node") is None or not MJS.is_file(), reason="needs node + npm MicroPython"),
+    pytest.mark.skipif(_MISSING, reason="needs node + npm MicroPython"),
 ]
 
 

@@ -1,5 +1,6 @@
 """Schema hash: covers layout, scaling and enum values; ignores documentation."""
 import pytest
+
 from palp_protocol import schema
 
 

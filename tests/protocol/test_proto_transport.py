@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
 from palp_fw import codec
 from palp_fw import mavlink as fwmav
 from palp_protocol import frames as F

@@ -1,5 +1,4 @@
 """The board reboots mid-session: it comes back disarmed and vented, and stays so."""
-import pytest
 from rig import with_faults
 
 RESET_AT_S = 0.4

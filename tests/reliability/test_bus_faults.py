@@ -1,5 +1,4 @@
 """CAN faults between host and board: the session survives what it can, and counts what it lost."""
-import pytest
 from rig import ST, with_faults
 
 START = 0.35  # after arm and tare: the faults hit the running loop

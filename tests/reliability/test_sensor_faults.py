@@ -1,5 +1,4 @@
 """Sensor and supply faults: the board latches a fault with its cause, and the host reports it."""
-import pytest
 from rig import ST, fault_codes, with_faults
 
 AT_S = 0.4

@@ -41,8 +41,9 @@ def _xml(path: Path):
 
 def generate_python(xml_path: Path, out_py: Path, out_info: Path) -> None:
     """mavgen Python3/2.0 into ``out_py``; PROTOCOL_VERSION and SCHEMA_HASH into ``out_info``."""
-    from palp_protocol.schema import schema_hash_from_xml
     from pymavlink.generator import mavgen
+
+    from palp_protocol.schema import schema_hash_from_xml
 
     out_py.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:

@@ -38,6 +38,8 @@ def command(log: Path, out: Path | None, sets: tuple[str, ...], scenario_path: P
     from palp_host.replay import ReplayError, describe, replay
 
     target = None if compare_only else (out or log.with_name(f"{log.stem}-replay.mcap"))
+    if target is not None and target.resolve() == log.resolve():
+        raise click.ClickException(f"{out}: the output must differ from the log being replayed")
     try:
         info = read_info(log)
         total = sum(c.messages for c in info.channels if c.topic == "/board/telemetry")

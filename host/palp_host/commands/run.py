@@ -94,7 +94,7 @@ def command(sim, scenario_path, duration, rate, seed, log_path, no_log, live, pa
     \b
     Examples:
       palp-host run --sim
-      palp-host run --sim --scenario data/scenarios/seed2_lump.toml --duration 20
+      palp-host run --sim --scenario data/scenarios/default.toml --duration 20
       palp-host run --interface socketcan --channel can0 --fd --data-bitrate 5000000
       CAN_INTERFACE=pcan CAN_CHANNEL=PCAN_USBBUS1 palp-host run
 
