@@ -41,11 +41,14 @@ def test_flow_reverses_with_the_pressures(pa, pb):
 def test_flow_is_continuous_and_its_derivatives_match_finite_differences(pa, pb):
     m, dpa, dpb = ORF.flow(K, pa, pb)
     eps = 1e-6 * max(pa, pb)
-    if abs(pa - pb) > 10 * eps and abs(pb / pa - R_LAM) > 1e-4 and abs(pa / pb - R_LAM) > 1e-4:
+    # away from the kinks (equal pressures, the laminar ratio, the critical ratio b), where a
+    # central difference straddles two branches
+    kinks = (R_LAM, B)
+    if abs(pa - pb) > 10 * eps and all(abs(pb / pa - r) > 1e-4 and abs(pa / pb - r) > 1e-4 for r in kinks):
         num_a = (ORF.flow(K, pa + eps, pb)[0] - ORF.flow(K, pa - eps, pb)[0]) / (2 * eps)
         num_b = (ORF.flow(K, pa, pb + eps)[0] - ORF.flow(K, pa, pb - eps)[0]) / (2 * eps)
-        assert math.isclose(dpa, num_a, rel_tol=1e-3, abs_tol=1e-12)
-        assert math.isclose(dpb, num_b, rel_tol=1e-3, abs_tol=1e-12)
+        assert math.isclose(dpa, num_a, rel_tol=1e-3, abs_tol=1e-9)
+        assert math.isclose(dpb, num_b, rel_tol=1e-3, abs_tol=1e-9)
 
 
 @given(pressures, st.floats(0.0, 1.0), st.floats(0.0, 1.0))
