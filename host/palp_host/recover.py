@@ -140,6 +140,20 @@ def recover(bad: str | Path, good: str | Path) -> RecoverResult:
             complete = False
             stopped = "end of file"
             last_good = len(MAGIC)
+            # A readable summary names every schema and channel: seed them first, so the messages
+            # of good chunks survive even when their channel was defined in a damaged one.
+            try:
+                from mcap.reader import make_reader
+
+                summary = make_reader(fh).get_summary()
+            except Exception:  # no footer or a damaged summary: the stream alone must do
+                summary = None
+            if summary is not None:
+                for sch in summary.schemas.values():
+                    rw.schema(sch)
+                for ch in summary.channels.values():
+                    rw.channel(ch)
+            fh.seek(0)
             reader = StreamReader(fh, emit_chunks=True, record_size_limit=_RECORD_LIMIT)
             try:
                 for rec in reader.records:
@@ -212,12 +226,13 @@ def describe(r: RecoverResult, flush_interval_s: float = 0.05) -> str:
         span = f", {r.first_ns / 1e9:.3f} s .. {r.last_ns / 1e9:.3f} s"
     lines = [f"recovered {r.messages} messages on {r.channels} channels from {r.chunks} chunks{span}; "
              f"{r.attachments} attachments, {r.metadata} metadata records -> {r.output}"]
+    if r.bad_chunks:
+        lines.append(f"skipped {r.bad_chunks} corrupted chunk(s): their messages are lost")
     if r.complete:
-        lines.append("the input was complete: nothing lost")
+        if not r.bad_chunks:
+            lines.append("the input was complete: nothing lost")
     else:
         lines.append(f"stopped: {r.stopped}; kept {r.bytes_read} of {r.bytes_total} bytes")
-        if r.bad_chunks:
-            lines.append(f"skipped {r.bad_chunks} corrupted chunk(s)")
         if r.lost_s is not None:
             lines.append(f"lost at the end: {1000 * r.lost_s:.1f} ms (last recovered message vs the torn "
                          f"chunk's end time)")
