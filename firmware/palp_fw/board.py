@@ -167,17 +167,17 @@ class Board:
 
         Returns False (and counts) when it is older than, or the same as, the last one."""
         if mode > MODE_POSITION:
-            self.sp_rejected += 1
+            self.sp_rejected = (self.sp_rejected + 1) & _SMALL
             self.status_extra |= sf.ST_SETPOINT_REJECTED
             return False
         if self.have_sp or self.sp_staged:
             last = self.sp_seq if self.sp_staged else self.applied_seq
             d = seq_delta(seq, last)
             if d <= 0:
-                self.sp_out_of_order += 1
+                self.sp_out_of_order = (self.sp_out_of_order + 1) & _SMALL
                 return False
             if self.sp_staged:
-                self.sp_superseded += 1
+                self.sp_superseded = (self.sp_superseded + 1) & _SMALL
             if d > 1:
                 self.sp_missing += d - 1
                 self.status_extra |= sf.ST_SETPOINT_MISSING
@@ -185,7 +185,7 @@ class Board:
         self.sp_seq = seq
         self.sp_mode = mode
         self.sp_flags = flags
-        self.sp_rx += 1
+        self.sp_rx = (self.sp_rx + 1) & _SMALL
         return True
 
     def _apply_setpoint(self):
@@ -206,7 +206,7 @@ class Board:
                 ctl.vff_ums[i] = self.sp_vel[i]
                 ctl.fff_mn[i] = self.sp_ff[i]
         if clamped:
-            self.sp_clamped += 1
+            self.sp_clamped = (self.sp_clamped + 1) & _SMALL
             self.status_extra |= sf.ST_SETPOINT_CLAMPED
         if self.sp_mode == MODE_HOLD and self.req_mode != MODE_HOLD:
             ctl.latch_hold()

@@ -13,6 +13,7 @@ from palp_fw import safety as sf
 from palp_fw.compat import clamp, const
 from palp_fw.control import MODE_FORCE, MODE_POSITION
 
+_SMALL = const(0x3FFFFFFF)  # counters wrap here: small ints on 32-bit ports (no heap)
 _MAX_RX_PER_TICK = const(24)
 _FORCE_OFFSET = const(32768)
 _N_CLASSIC_SP = const(6)
@@ -102,7 +103,7 @@ class Comms:
             elif can_id == self.id_down:
                 self._rx_ctrl(n)
             elif codec.id_node(can_id) == self.node and codec.id_class(can_id) in (1, 5):
-                self.board.rx_errors += 1        # addressed to us, but no such message
+                self.board.rx_errors = (self.board.rx_errors + 1) & _SMALL        # addressed to us, but no such message
         # the rest of a parameter list, one per tick so the TX queue never overflows
         if self.list_next >= 0:
             i = self.list_next
@@ -115,8 +116,8 @@ class Comms:
 
     def _reject_sp(self):
         b = self.board
-        b.rx_errors += 1
-        b.sp_rejected += 1
+        b.rx_errors = (b.rx_errors + 1) & _SMALL
+        b.sp_rejected = (b.sp_rejected + 1) & _SMALL
         b.status_extra |= sf.ST_SETPOINT_REJECTED
 
     def _rx_setpoint6(self, n):
@@ -158,8 +159,8 @@ class Comms:
         seq8 = v[codec.SETPOINT_LINK_SEQ]
         if seq8 != self.c_seq or mode != self.c_mode:
             if self.c_have != 0:
-                self.c_partial += 1              # the previous set-point never completed
-                self.board.sp_missing += 1
+                self.c_partial = (self.c_partial + 1) & _SMALL              # the previous set-point never completed
+                self.board.sp_missing = (self.board.sp_missing + 1) & _SMALL
                 self.board.status_extra |= sf.ST_SETPOINT_MISSING
             self.c_seq = seq8
             self.c_mode = mode
@@ -192,19 +193,19 @@ class Comms:
         if total == 0:
             return
         if total < 0:
-            self.board.rx_errors += 1
+            self.board.rx_errors = (self.board.rx_errors + 1) & _SMALL
             return
         pkt = self.reasm.buf
         msgid = self.parser.parse(pkt, total)
         if msgid < 0:
-            self.board.rx_errors += 1
+            self.board.rx_errors = (self.board.rx_errors + 1) & _SMALL
             return
         off = self.parser.payload_off
         plen = self.parser.plen
         v = self.vals
         if msgid == codec.MSG_ID_PALP_COMMAND:
             if codec.unpack_palp_command(pkt, plen, v, off) < 0:
-                self.board.rx_errors += 1
+                self.board.rx_errors = (self.board.rx_errors + 1) & _SMALL
                 return
             cmd = v[4]
             req = v[5]
@@ -215,7 +216,7 @@ class Comms:
             self._command(cmd, req, v[0])
         elif msgid == codec.MSG_ID_PALP_PARAM_REQUEST:
             if codec.unpack_palp_param_request(pkt, plen, v, off) < 0:
-                self.board.rx_errors += 1
+                self.board.rx_errors = (self.board.rx_errors + 1) & _SMALL
                 return
             idx = v[0]
             if idx == -2:
@@ -228,7 +229,7 @@ class Comms:
                 self._send_param(idx if ok else -1, codec.PALP_RESULT_ACCEPTED if ok else codec.PALP_RESULT_UNKNOWN)
         elif msgid == codec.MSG_ID_PALP_PARAM_SET:
             if codec.unpack_palp_param_set(pkt, plen, v, off) < 0:
-                self.board.rx_errors += 1
+                self.board.rx_errors = (self.board.rx_errors + 1) & _SMALL
                 return
             name = _name(v[1])
             i = self.board.params.index(name)
@@ -243,7 +244,7 @@ class Comms:
             self._send_param(i, codec.PALP_RESULT_ACCEPTED if r == 0 else codec.PALP_RESULT_BAD_VALUE)
         elif msgid == codec.MSG_ID_PALP_SETUP_SIGNING:
             if codec.unpack_palp_setup_signing(pkt, plen, v, off) < 0:
-                self.board.rx_errors += 1
+                self.board.rx_errors = (self.board.rx_errors + 1) & _SMALL
                 return
             key = bytes(v[1:33])
             if self.parser.key is not None:
@@ -263,7 +264,7 @@ class Comms:
             self.send_ack(codec.PALP_CMD_SETUP_SIGNING, codec.PALP_RESULT_ACCEPTED, 0, 0)
         else:
             # a board->host message sent to the board, or one it does not take
-            self.board.rx_errors += 1
+            self.board.rx_errors = (self.board.rx_errors + 1) & _SMALL
 
     def _command(self, cmd, req, param1):
         b = self.board
@@ -332,7 +333,7 @@ class Comms:
             if k == 0:
                 return True
             if not self.port.can_send(self.id_up, f, k, self.fd):
-                self.board.tx_fail += 1
+                self.board.tx_fail = (self.board.tx_fail + 1) & _SMALL
                 seg.start(self.packer.buf, 0)   # abandon: the host's reassembler times out
                 return False
 
@@ -412,13 +413,13 @@ class Comms:
             n = codec.pack_telemetry6(tx, 0, t_us, seq, b.applied_seq, status, self.t_link, self.t_p1,
                                       self.t_p2, mode, self.t_wrench)
             if not port.can_send(self.id_t6, tx, codec.fd_len(n), True):
-                b.tx_fail += 1
+                b.tx_fail = (b.tx_fail + 1) & _SMALL
             return
         for i in range(6):
             n = codec.pack_telemetry_link(tx, 0, self.t_link[i], self.t_p1[i], self.t_p2[i], seq & 0xFF,
                                           i | (mode << 4))
             if not port.can_send(self.id_tl, tx, 8, False):
-                b.tx_fail += 1
+                b.tx_fail = (b.tx_fail + 1) & _SMALL
         if b.ft_present:
             for part in range(2):
                 w = self.wrench3
@@ -426,12 +427,12 @@ class Comms:
                     w[k] = self.t_wrench[part * 3 + k]
                 codec.pack_wrench_half(tx, 0, w, seq & 0xFF, part)
                 if not port.can_send(self.id_wh, tx, 8, False):
-                    b.tx_fail += 1
+                    b.tx_fail = (b.tx_fail + 1) & _SMALL
         for k in range(8):
             tx[k] = 0
         codec.pack_board_status(tx, 0, t_us, status, seq & 0xFF, b.applied_seq & 0xFF)
         if not port.can_send(self.id_bs, tx, 8, False):
-            b.tx_fail += 1
+            b.tx_fail = (b.tx_fail + 1) & _SMALL
 
 
 def _name(raw):

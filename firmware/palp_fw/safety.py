@@ -11,6 +11,7 @@ from array import array
 
 from palp_fw.compat import const
 
+_SMALL = const(0x3FFFFFFF)  # counters wrap here: small ints on 32-bit ports (no heap)
 ST_ARMED = const(1)
 ST_FAULT_LATCHED = const(2)
 ST_WATCHDOG = const(4)
@@ -108,7 +109,7 @@ class Safety:
         self.latched |= bit | ST_FAULT_LATCHED
         if self.first_code == FAULT_NONE:
             self.first_code = code
-        self.faults_total += 1
+        self.faults_total = (self.faults_total + 1) & _SMALL
         if self.q_len < _QUEUE:
             j = (self.q_head + self.q_len) % _QUEUE
             self.q_code[j] = code
