@@ -147,6 +147,8 @@ def draw_step(data: Data, fig) -> str:
     spans = np.nanmax(hr[:, :3], axis=0) - np.nanmin(hr[:, :3], axis=0)
     if not np.isfinite(spans).any():
         raise PlotError("step: /host/pose holds no reference h_r")
+    if np.nanmax(spans) < 0.05:
+        raise PlotError("step: the reference h_r never moves (no step in this log)")
     axis = int(np.nanargmax(spans))
     name = "xyz"[axis]
     model = gr_response(t, hr[:, axis])  # at rest on the reference before the step
@@ -180,11 +182,17 @@ def draw_contact_force(data: Data, fig) -> str:
     axes[0].legend(loc="upper right", fontsize=8)
     est_on_truth = np.column_stack([np.interp(tt, te, w[:, i]) for i in range(3)])
     err = np.linalg.norm(est_on_truth - ft, axis=1)
+    # Before the tare the estimate still holds the platform's weight: not an estimation error.
+    tare_s = [(t_ns - t0) / 1e9 for t_ns, ev in data.get(topics.EVENTS, []) if ev.get("code") == "tare"]
+    if tare_s:
+        err = np.where(tt >= tare_s[0], err, np.nan)
+        for ax in axes:
+            ax.axvline(tare_s[0], color="0.6", lw=0.8, ls=":")
     axes[3].plot(tt, err, "m-", lw=0.8)
     axes[3].set_ylabel("|error| [N]")
     axes[3].set_xlabel("time [s]")
     caption = (f"contact force: estimated vs true, error RMS {np.sqrt(np.nanmean(err ** 2)):.3f} N, "
-               f"max {np.nanmax(err):.3f} N")
+               f"max {np.nanmax(err):.3f} N" + (" (after the tare)" if tare_s else ""))
     axes[0].set_title(caption, fontsize=9)
     return caption
 
@@ -294,7 +302,7 @@ FIGURES: dict[str, Figure] = {f.name: f for f in [
            (topics.STIFFNESS, topics.CONTACT), draw_lump),
 ]}
 
-_OPTIONAL = {"contact-point": (topics.SCENE,)}
+_OPTIONAL = {"contact-point": (topics.SCENE,), "contact-force": (topics.EVENTS,)}
 
 
 def required_topics(name: str) -> tuple[str, ...]:

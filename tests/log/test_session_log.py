@@ -63,7 +63,7 @@ def test_replay_reproduces_the_session_estimates_exactly(session):
     assert result.identical, describe(result)
 
 
-@pytest.mark.parametrize("figure", ["step", "contact-force", "contact-point", "stiffness"])
+@pytest.mark.parametrize("figure", ["contact-force", "contact-point", "stiffness"])
 def test_the_papers_figures_draw_from_the_session_log(session, tmp_path, figure):
     from palp_host.plot import make_figure
 
@@ -71,3 +71,11 @@ def test_the_papers_figures_draw_from_the_session_log(session, tmp_path, figure)
     out = tmp_path / f"{figure}.png"
     make_figure(log, figure, out)
     assert out.stat().st_size > 1000
+
+
+def test_step_figure_on_a_log_without_a_step_says_so(session, tmp_path):
+    from palp_host.plot import PlotError, make_figure
+
+    log, _ = session
+    with pytest.raises(PlotError, match="no step"):
+        make_figure(log, "step", tmp_path / "step.png")
