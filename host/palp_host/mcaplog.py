@@ -179,26 +179,32 @@ class LogWriter:
         if cid is None or self._closed:
             self._drops[topic] += 1
             return
+        if self._room(topic):
+            self._queue.put((cid, t_ns, record))
+
+    def _room(self, topic: str) -> bool:
+        """Whether one more item fits the queue; a lossless log waits for the writer instead."""
         n = self._queue.qsize()
         if n >= self._max_queue:
             if not self._lossless:
                 self._drops[topic] += 1
-                return
+                return False
             while self._queue.qsize() >= self._max_queue and self._thread.is_alive():
                 time.sleep(0.0005)
         if n > self._high_water:
             self._high_water = n
-        self._queue.put((cid, t_ns, record))
+        return True
 
     def write_can(self, t_ns: int, direction: str, msg: Any) -> None:
         """Enqueue one raw CAN frame (``can.Message``), ``direction`` "tx" or "rx".
 
         The record is built on the writer thread, so the loop pays only the enqueue.
         """
-        if self._closed or self._queue.qsize() >= self._max_queue:
+        if self._closed:
             self._drops[topics.CAN_FRAMES] += 1
             return
-        self._queue.put((self._can_channel, t_ns, direction, msg))
+        if self._room(topics.CAN_FRAMES):
+            self._queue.put((self._can_channel, t_ns, direction, msg))
 
     def event(self, t_ns: int, level: str, source: str, code: str, text: str) -> None:
         """Enqueue a fault or session event on ``/events``."""
