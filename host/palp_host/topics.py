@@ -26,6 +26,7 @@ from typing import Any, Iterable, Mapping
 import numpy as np
 
 from palp_host import foxglove_schemas as fx
+from palp_host.kinematics import rotation_rpy
 
 CAN_FRAMES = "/can/frames"
 TELEMETRY = "/board/telemetry"
@@ -217,15 +218,7 @@ def _get(obj: Any, *names: str, default: Any = None) -> Any:
 
 def rotation_matrix(h: Any) -> np.ndarray:
     """R = Rz(phi) Ry(theta) Rx(psi) for h = [x, y, z, phi, theta, psi] (Paul's RPY, seed 1)."""
-    phi, theta, psi = (float(h[3]), float(h[4]), float(h[5]))
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
-    return np.array([
-        [cf * ct, cf * st * sp - sf * cp, cf * st * cp + sf * sp],
-        [sf * ct, sf * st * sp + cf * cp, sf * st * cp - cf * sp],
-        [-st, ct * sp, ct * cp],
-    ])
+    return rotation_rpy(float(h[3]), float(h[4]), float(h[5]))
 
 
 def quaternion_xyzw(R: np.ndarray) -> tuple[float, float, float, float]:
