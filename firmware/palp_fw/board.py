@@ -162,15 +162,16 @@ class Board:
         return 0
 
     # ------------------------------------------------------------------ set-points
-    def stage_setpoint(self, seq, mode, flags):
+    def stage_setpoint(self, seq, mode, flags, resync=0):
         """A decoded, valid set-point is in sp_ref/sp_vel/sp_ff: keep it if it is the newest.
 
-        Returns False (and counts) when it is older than, or the same as, the last one."""
+        Returns False (and counts) when it is older than, or the same as, the last one; a
+        RESYNC set-point (a restarted host) is taken whatever its sequence number."""
         if mode > MODE_POSITION:
             self.sp_rejected = (self.sp_rejected + 1) & _SMALL
             self.status_extra |= sf.ST_SETPOINT_REJECTED
             return False
-        if self.have_sp or self.sp_staged:
+        if (self.have_sp or self.sp_staged) and not resync:
             last = self.sp_seq if self.sp_staged else self.applied_seq
             d = seq_delta(seq, last)
             if d <= 0:
@@ -179,7 +180,7 @@ class Board:
             if self.sp_staged:
                 self.sp_superseded = (self.sp_superseded + 1) & _SMALL
             if d > 1:
-                self.sp_missing += d - 1
+                self.sp_missing = (self.sp_missing + d - 1) & _SMALL
                 self.status_extra |= sf.ST_SETPOINT_MISSING
         self.sp_staged = True
         self.sp_seq = seq

@@ -141,9 +141,8 @@ class Comms:
             b.sp_vel[i] = v[codec.SETPOINT6_VEL + i] * 10
             b.sp_ff[i] = v[codec.SETPOINT6_FORCE_FF + i]
         flags = v[codec.SETPOINT6_FLAGS]
-        if flags & codec.PALP_SP_FLAG_RESYNC:
-            b.have_sp = False                    # no gap check against the previous seq
-        b.stage_setpoint(v[codec.SETPOINT6_SEQ], mode, flags & codec.PALP_SP_FLAG_CLAMPED)
+        b.stage_setpoint(v[codec.SETPOINT6_SEQ], mode, flags & codec.PALP_SP_FLAG_CLAMPED,
+                         flags & codec.PALP_SP_FLAG_RESYNC)
 
     def _rx_setpoint_link(self, n):
         v = self.vals

@@ -335,3 +335,11 @@ def test_overruns_within_the_limit_are_tolerated(stub):
     b.stage_setpoint(1, MODE_POSITION, 0)
     b.tick()
     assert b.safety.latched == 0
+
+
+def test_a_resync_set_point_is_taken_whatever_its_sequence_number(stub):
+    b = Board(stub.port)
+    assert b.stage_setpoint(500, MODE_POSITION, 0)
+    b.tick()
+    assert not b.stage_setpoint(3, MODE_POSITION, 0)  # older: refused as out of order
+    assert b.stage_setpoint(3, MODE_POSITION, 0, resync=1)  # a restarted host says RESYNC
