@@ -339,6 +339,9 @@ def test_overruns_within_the_limit_are_tolerated(stub):
 
 def test_a_resync_set_point_is_taken_whatever_its_sequence_number(stub):
     b = Board(stub.port)
+    b.arm()
+    for i in range(6):
+        b.sp_ref[i] = 25000
     assert b.stage_setpoint(500, MODE_POSITION, 0)
     b.tick()
     assert not b.stage_setpoint(3, MODE_POSITION, 0)  # older: refused as out of order
