@@ -214,6 +214,7 @@ class Session:
         self.armed = False
         self._board_down = None  # (status, board time) when an armed board stopped being armed
         self.telemetry_frames = 0
+        self._rejected = 0
         self._last_status = 0.0
         self._last_tel = None
         self._last_cycle = None
@@ -249,9 +250,15 @@ class Session:
             if isinstance(ev, frames.Telemetry):
                 on_telemetry(ev)
             elif isinstance(ev, frames.Rejected):
-                self._event("warning", "protocol", "rejected_frame", ev.reason)
+                # Named in the log, but not without bound: a babbling node must not grow it.
+                self._rejected += 1
+                if self._rejected <= self.REJECTED_EVENTS_MAX:
+                    suffix = " (further rejections only counted)" if self._rejected == self.REJECTED_EVENTS_MAX else ""
+                    self._event("warning", "protocol", "rejected_frame", ev.reason + suffix)
             else:
                 self._control_message(ev)
+
+    REJECTED_EVENTS_MAX = 20
 
     def _control_message(self, msg) -> None:
         if msg.get_msgId() == mav.MAVLINK_MSG_ID_PALP_FAULT:
@@ -299,9 +306,15 @@ class Session:
 
     def handshake(self, timeout_s: float = 1.0) -> None:
         """Version + schema check: refuse a board that speaks another dialect, naming both."""
-        self.transport.request_version()
-        self._wait_for(lambda: self.transport.board_version is not None, timeout_s,
-                       "the board's PALP_VERSION reply")
+        for attempt in range(self.COMMAND_ATTEMPTS):  # a lost request must not fail the session
+            self.transport.request_version()
+            try:
+                self._wait_for(lambda: self.transport.board_version is not None,
+                               timeout_s / self.COMMAND_ATTEMPTS, "the board's PALP_VERSION reply")
+                break
+            except SessionError:
+                if attempt == self.COMMAND_ATTEMPTS - 1 or self.stop_requested:
+                    raise
         try:
             self.transport.check_version()
         except ProtocolError as exc:
