@@ -36,3 +36,9 @@ def test_bench_report_text_shows_each_figure(tmp_path):
 def test_bench_report_is_json_serialisable(tmp_path):
     (tmp_path / "bench_good.py").write_text("def run(quick):\n    return {'x': [1, 2]}\n")
     json.dumps(gather(tmp_path, quick=True))
+
+
+def test_summary_reason_is_the_first_sentence_not_cut_at_an_equation_number():
+    from palp_host.experiments.report import _first_sentence
+
+    assert _first_sentence("the line of Eq. 9 moves. With F/T it does not.") == "the line of Eq. 9 moves. (more below)"

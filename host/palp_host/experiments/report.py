@@ -14,6 +14,7 @@ import argparse
 import json
 import os
 import platform
+import re
 import sys
 import time
 from pathlib import Path
@@ -90,7 +91,8 @@ def experiment_section(res: dict, md_dir: Path) -> str:
 def _first_sentence(text: str) -> str:
     if not text:
         return ""
-    head = text.split(". ")[0].rstrip(".")
+    # a sentence ends at ". " before a capital, but not after "Eq." or "Fig." (equation and figure numbers)
+    head = re.split(r"(?<!Eq)(?<!Fig)\.\s+(?=[A-Z])", text)[0].rstrip(".")
     return head + (". (more below)" if len(head) < len(text.rstrip(".")) else ".")
 
 
