@@ -87,10 +87,11 @@ def log_metadata(scenario, rig) -> dict:
     }
 
 
-def run_session(opts: RunOptions, status=None, notify=None) -> dict:
+def run_session(opts: RunOptions, status=None, notify=None, pipeline_factory=None) -> dict:
     """Build and run one session; returns the summary dict (with the log's path and counts).
 
     ``status`` gets the live status dicts, ``notify`` one-off messages for the user (both optional).
+    ``pipeline_factory(rig, cfg, surface)`` replaces ``Pipeline`` (experiments schedule references).
     """
     from palp_host.pipeline import Pipeline
     from palp_host.session import BusLink, Session, SimLink
@@ -101,7 +102,7 @@ def run_session(opts: RunOptions, status=None, notify=None) -> dict:
     scenario = load_for_run(opts)
     check_bus_budget(scenario, opts.bitrate, opts.data_bitrate)
     surface = host_surface(scenario)
-    pipeline = Pipeline(rig, scenario.pipeline, surface)
+    pipeline = (pipeline_factory or Pipeline)(rig, scenario.pipeline, surface)
 
     simboard = None
     log = None

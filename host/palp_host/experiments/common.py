@@ -110,9 +110,8 @@ since the tare (= since the finger script started), to change the host's referen
 def run_scenario(text: str, log_path: Path, schedule: Schedule | None = None) -> dict:
     """Run one simulated session of the scenario ``text``, logging to ``log_path``.
 
-    Without a schedule this is exactly ``palp-host run --sim``. With one, the same building blocks
-    as ``runner.run_session`` are wired here around a ``ScheduledPipeline`` (the pipeline has no
-    hook for a time-varying H_d or K_d; see the report of issue #8).
+    Exactly ``palp-host run --sim``; with a schedule, around a ``ScheduledPipeline`` that moves
+    the host's references (H_d, K_d) in time.
     """
     from palp_host.config import ConfigError
     from palp_host.runner import RunOptions, run_session
@@ -122,10 +121,14 @@ def run_scenario(text: str, log_path: Path, schedule: Schedule | None = None) ->
         log_path.unlink()
     t0 = time.perf_counter()
     try:
-        if schedule is None:
-            summary = run_session(RunOptions(sim=True, scenario_text=text, log_path=log_path))
-        else:
-            summary = _run_scheduled(text, log_path, schedule)
+        factory = None
+        if schedule is not None:
+            cls = _scheduled_pipeline_class()
+
+            def factory(rig, cfg, surface):
+                return cls(rig, cfg, surface, schedule)
+        summary = run_session(RunOptions(sim=True, scenario_text=text, log_path=log_path),
+                              pipeline_factory=factory)
     except ConfigError as exc:
         raise ExperimentError(f"scenario rejected: {exc}") from None
     if not summary.get("ok"):
@@ -152,44 +155,6 @@ def _scheduled_pipeline_class():
             return super().step(tel, dt_s)
 
     return ScheduledPipeline
-
-
-def _run_scheduled(text: str, log_path: Path, schedule: Schedule) -> dict:
-    import can
-
-    from palp_host.config import load_rig
-    from palp_host.mcaplog import LogWriter
-    from palp_host.runner import RunOptions, host_surface, load_for_run, log_metadata
-    from palp_host.session import Session, SimLink
-    from palp_host.simboard import SimBoard, virtual_channel
-    from palp_host.tapbus import TapBus
-    from palp_protocol.transport import Transport
-
-    rig = load_rig()
-    scenario = load_for_run(RunOptions(scenario_text=text))
-    surface = host_surface(scenario)
-    pipeline = _scheduled_pipeline_class()(rig, scenario.pipeline, surface, schedule)
-    channel = virtual_channel()
-    simboard = SimBoard(scenario, rig, channel)
-    bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
-    log = LogWriter(log_path, metadata=log_metadata(scenario, rig),
-                    attachments=[("scenario.toml", "application/toml", scenario.source_text.encode())])
-    try:
-        if hasattr(log, "write_scene"):
-            log.write_scene(surface)
-
-        def tap(direction, msg):
-            log.write_can(int(simboard.plant.truth().t_s * 1e9), direction, msg)
-
-        transport = Transport(TapBus(bus, tap), node=scenario.session.node, fd=scenario.session.fd)
-        session = Session(scenario, transport, pipeline, SimLink(simboard, transport), log=log)
-        summary = session.run()
-    finally:
-        log.close()
-        bus.shutdown()
-        simboard.close()
-    summary["log"] = {"path": str(log_path), **log.stats()}
-    return summary
 
 
 # --------------------------------------------------------------------------- output
