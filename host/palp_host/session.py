@@ -501,7 +501,7 @@ class Session:
             auto = self.pipeline.cfg.auto_tare_after_cycles > 0
             self._wait_for(lambda: (self.pipeline.tared if auto else self.board_t_s >= settle_end)
                            or self.stop_requested,
-                           cfg.settle_s + 2.0 + self.pipeline.cfg.auto_tare_after_cycles * self.period_s,
+                           cfg.settle_s + 5.0 + self.pipeline.cfg.auto_tare_after_cycles * self.period_s,
                            "settling and tare", self._cycle)
             if not auto:
                 self.pipeline.tare()
