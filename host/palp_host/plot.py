@@ -5,7 +5,7 @@ channels it names; ``make_figure`` reads the log, checks the channels are there,
 
 Figures (seed 1 = force display device paper, seed 2 = palpation simulator paper):
 
-- ``step``: measured pose vs the G_r model (seed 1 Eq. 5, A=38, B=410, C=1400) driven by the
+- ``step``: measured pose vs the G_r model (seed 1 Eq. 5; A, B, C from the log's [control], else 38, 410, 1400) driven by the
   logged compliance reference h_r, on the translation axis that moves most; RMS deviation as a
   percentage of the step.
 - ``contact-force``: estimated operator force (observer w_ext, world) vs the simulator's truth.
@@ -138,7 +138,8 @@ def _mesh_from_scene(data: Data) -> tuple[np.ndarray, np.ndarray] | None:
 # --------------------------------------------------------------------------- figures
 
 
-def draw_step(data: Data, fig) -> str:
+def draw_step(data: Data, fig, gr: tuple[float, float, float] = (A_GR, B_GR, C_GR), **_params) -> str:
+    """``gr``: Eq. 5's (A, B, C), the log's own ``[control]`` when make_figure can read it."""
     t0 = _t0(data)
     recs = data[topics.POSE]
     t, h = series(recs, "h", 6, t0)
@@ -151,12 +152,13 @@ def draw_step(data: Data, fig) -> str:
         raise PlotError("step: the reference h_r never moves (no step in this log)")
     axis = int(np.nanargmax(spans))
     name = "xyz"[axis]
-    model = gr_response(t, hr[:, axis])  # at rest on the reference before the step
+    a, b, c = gr
+    model = gr_response(t, hr[:, axis], a=a, b=b, c=c)  # at rest on the reference before the step
     step = float(spans[axis])
     dev = rms_step_deviation(h[:, axis], model, step)
     ax = fig.add_subplot(1, 1, 1)
     ax.plot(t, hr[:, axis], "k--", lw=1, label="reference $h_r$")
-    ax.plot(t, model, "b-", lw=1.5, label="$G_r$ model (A=38, B=410, C=1400)")
+    ax.plot(t, model, "b-", lw=1.5, label=f"$G_r$ model (A={a:g}, B={b:g}, C={c:g})")
     ax.plot(t, hc[:, axis], "c:", lw=1.2, label="host command $h_{cmd}$")
     ax.plot(t, h[:, axis], "r-", lw=1, label="measured $h$")
     ax.set_xlabel("time [s]")
@@ -168,7 +170,7 @@ def draw_step(data: Data, fig) -> str:
     return caption
 
 
-def draw_contact_force(data: Data, fig) -> str:
+def draw_contact_force(data: Data, fig, **_params) -> str:
     t0 = _t0(data)
     te, w = series(data[topics.OBSERVER], "w_ext", 6, t0)
     tt, ft = series(data[topics.TRUTH], "contact_force_n", 3, t0)
@@ -197,7 +199,7 @@ def draw_contact_force(data: Data, fig) -> str:
     return caption
 
 
-def draw_contact_point(data: Data, fig) -> str:
+def draw_contact_point(data: Data, fig, **_params) -> str:
     t0 = _t0(data)
     te, pe = series(data[topics.CONTACT], "point_mm", 3, t0)
     tt, pt = series(data[topics.TRUTH], "contact_point_mm", 3, t0)
@@ -248,7 +250,7 @@ def _stiffness_arrays(data: Data):
     return ts, kt, kr, x, "xy"[axis]
 
 
-def draw_stiffness(data: Data, fig) -> str:
+def draw_stiffness(data: Data, fig, **_params) -> str:
     ts, kt, kr, x, axis = _stiffness_arrays(data)
     a1, a2 = fig.subplots(2, 1)
     a1.plot(ts, kt, "k-", lw=1, label="target $K_d(R)$")
@@ -268,7 +270,7 @@ def draw_stiffness(data: Data, fig) -> str:
     return caption
 
 
-def draw_lump(data: Data, fig) -> str:
+def draw_lump(data: Data, fig, **_params) -> str:
     ts, kt, kr, x, axis = _stiffness_arrays(data)
     a1, a2 = fig.subplots(2, 1)
     a1.plot(x, kr, "r-", lw=0.8, label="realized")
@@ -317,7 +319,7 @@ def figure(name: str) -> Figure:
         raise PlotError(f"unknown figure {name!r}; choose one of: {', '.join(FIGURES)}") from None
 
 
-def render(name: str, data: Data, out: str | Path, dpi: int = 150) -> str:
+def render(name: str, data: Data, out: str | Path, dpi: int = 150, **params) -> str:
     """Draw figure ``name`` from decoded ``data`` into ``out`` (.png or .svg); returns the caption."""
     import matplotlib
 
@@ -334,7 +336,7 @@ def render(name: str, data: Data, out: str | Path, dpi: int = 150) -> str:
                         f"holds no messages on" + (" (ground truth exists only in simulated sessions)"
                                                    if topics.TRUTH in missing else ""))
     fig = MplFigure(figsize=(9, 6.5), layout="constrained")
-    caption = fig_spec.draw(data, fig)
+    caption = fig_spec.draw(data, fig, **params)
     fig.suptitle(fig_spec.title, fontsize=11)
     try:
         fig.savefig(out, dpi=dpi)
@@ -350,4 +352,21 @@ def make_figure(log: str | Path, name: str, out: str | Path,
 
     wanted = required_topics(name)
     data = read_topics(log, wanted, progress)
-    return render(name, data, out)
+    return render(name, data, out, gr=logged_gr(log))
+
+
+def logged_gr(log: str | Path) -> tuple[float, float, float]:
+    """Eq. 5's (A, B, C) from the scenario attached to the log (its ``[control]``), else the paper's."""
+    import tomllib
+
+    from palp_host.logread import read_attachments
+
+    for media_type, data in read_attachments(log).values():
+        if media_type == "application/toml":
+            try:
+                control = tomllib.loads(data.decode("utf-8")).get("control", {})
+                return (float(control.get("a", A_GR)), float(control.get("b", B_GR)),
+                        float(control.get("c", C_GR)))
+            except (tomllib.TOMLDecodeError, UnicodeDecodeError, TypeError, ValueError, AttributeError):
+                break  # an unreadable attachment: the paper's values, as for a log without one
+    return (A_GR, B_GR, C_GR)

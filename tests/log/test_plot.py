@@ -106,3 +106,14 @@ def test_unsupported_output_format_is_refused(tmp_path):
     t, u = _step(n=10)
     with pytest.raises(PlotError, match=r"\.png or \.svg"):
         render("step", _pose_data(t, u, u), tmp_path / "x.jpg")
+
+
+def test_step_model_uses_the_logs_own_reference_model_constants(tmp_path):
+    from palp_host.mcaplog import LogWriter
+    from palp_host.plot import logged_gr
+
+    path = tmp_path / "gr.mcap"
+    scenario = b"[control]\na = 30.0\nb = 300.0\nc = 1000.0\n"
+    with LogWriter(path, metadata={}, attachments=[("s.toml", "application/toml", scenario)]):
+        pass
+    assert logged_gr(path) == (30.0, 300.0, 1000.0)
