@@ -45,3 +45,20 @@ class Port:
 
     def start_timer(self, hz, callback):
         raise NotImplementedError("port %s: start_timer" % self.name)
+
+
+class PlantPort(Port):
+    """A port whose sensors and valves are a simulated plant's raw counts (``self.plant``):
+    the sim port's palp_sim.Plant and the selftest's StubPlant share these four."""
+
+    def read_encoders(self, buf):
+        self.plant.read_encoders(buf)
+
+    def read_pressures(self, buf):
+        self.plant.read_pressures(buf)
+
+    def read_ft(self, buf):
+        return self.plant.read_ft(buf)
+
+    def write_valves(self, buf):
+        self.plant.write_valves(buf)

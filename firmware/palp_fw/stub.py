@@ -10,7 +10,7 @@
 
 from array import array
 
-from palp_fw.hal import Port
+from palp_fw.hal import PlantPort
 
 _ATM = 101.3
 
@@ -141,7 +141,7 @@ class StubPlant:
         return False
 
 
-class StubPort(Port):
+class StubPort(PlantPort):
     """HAL over StubPlant with a loopback CAN: frames the test injects with `inject()` are
     received; frames the board sends are counted and the last one kept."""
 
@@ -177,18 +177,6 @@ class StubPort(Port):
             d[k] = data[k]
         self.rx_n += 1
         return True
-
-    def read_encoders(self, buf):
-        self.plant.read_encoders(buf)
-
-    def read_pressures(self, buf):
-        self.plant.read_pressures(buf)
-
-    def read_ft(self, buf):
-        return self.plant.read_ft(buf)
-
-    def write_valves(self, buf):
-        self.plant.write_valves(buf)
 
     def can_send(self, can_id, data, length, fd):
         # like a board's FIFO write: no copy in Python (the data stays in the caller's buffer)

@@ -20,12 +20,12 @@ import time
 
 import can
 
-from palp_fw.hal import Port
+from palp_fw.hal import PlantPort
 
 _TICKS_MASK = (1 << 30) - 1
 
 
-class SimPort(Port):
+class SimPort(PlantPort):
     """HAL over ``palp_sim.Plant`` (raw counts) and a python-can ``bus``."""
 
     name = "sim"
@@ -42,20 +42,7 @@ class SimPort(Port):
         self.tx_errors = 0
         self.rx_errors = 0
 
-    # sensors and valves: straight to the plant, in raw counts
-    def read_encoders(self, buf):
-        self.plant.read_encoders(buf)
-
-    def read_pressures(self, buf):
-        self.plant.read_pressures(buf)
-
-    def read_ft(self, buf):
-        return self.plant.read_ft(buf)
-
-    def write_valves(self, buf):
-        self.plant.write_valves(buf)
-
-    # CAN
+    # sensors and valves go straight to the plant in raw counts (hal.PlantPort); CAN:
     def can_send(self, can_id, data, length, fd):
         msg = can.Message(arbitration_id=can_id, is_extended_id=True, data=bytes(data[:length]),
                           is_fd=bool(fd), bitrate_switch=bool(fd))
