@@ -41,6 +41,7 @@ from palp_fw.control import MODE_FORCE, MODE_IDLE, MODE_POSITION
 from palp_fw.stub import StubPlant, StubPort
 
 TICK_HZ = 1000
+_NO_SOFT = (0, 0, 0, 0, 0, 0)   # SETPOINT6's soft direction: none
 
 
 class Result:
@@ -80,7 +81,7 @@ class Host:
                 self.ref[i] = wire
                 self.vel[i] = vel // 10                      # 0.01 mm/s on the wire
                 self.ff[i] = ff
-            n = codec.pack_setpoint6(buf, 0, seq, self.ref, self.vel, self.ff, mode, 0)
+            n = codec.pack_setpoint6(buf, 0, seq, self.ref, self.vel, self.ff, mode, 0, _NO_SOFT, 0, 0)
             self.port.inject(self.id_sp6, buf, codec.fd_len(n))
             return
         for i in range(6):

@@ -19,12 +19,13 @@
 
   Scalings: all real-time quantities are fixed point. Units pass mavgen's - -strict-units: where
   MAVLink has the unit, a field carries it (units, and multiplier="1E-2" for hundredths: 0.01
-  mm/s, 0.01 kPa); where MAVLink's list has none (um, mN, 0.1 N*mm), the field has no units
-  attribute and its name ends in the unit (_um, _mn, _dnmm), so the scaling is still in CRC_EXTRA
-  and the schema hash. SETPOINT6.ref's unit depends on the mode (um or offset-binary mN).
+  mm/s, 0.01 kPa); where MAVLink's list has none (um, mN, 0.1 N*mm, 0.1 N/m, 0.01 N*s/m, a Q14
+  fraction), the field has no units attribute and its name ends in the unit (_um, _mn, _dnmm,
+  _dn_m, _cn_s_m, _q14), so the scaling is still in CRC_EXTRA (base fields) and the schema hash
+  (all fields). SETPOINT6.ref's unit depends on the mode (um or offset-binary mN).
 -->
 <mavlink>
-  <version>2</version>
+  <version>3</version>
   <dialect>0</dialect>
   <enums>
     <enum name="PALP_MODE">
@@ -226,13 +227,17 @@
   <messages>
     <!-- ================================================================ real-time, CAN FD -->
     <message id="44000" name="SETPOINT6">
-      <description>Real-time, host to board, CAN FD: the set-point for all six links. Header-less payload in one frame (40 B, DLC 48). Only valid set-points feed the watchdog.</description>
+      <description>Real-time, host to board, CAN FD: the set-point for all six links. Header-less payload in one frame: 56 B (DLC 64) with a soft direction, zero-truncated to 40 B (DLC 48) without one. Only valid set-points feed the watchdog.</description>
       <field type="uint16_t" name="seq">Set-point sequence number, +1 per frame, wraps at 65536.</field>
       <field type="uint16_t[6]" name="ref">Per-link reference, its unit set by mode. POSITION/HOLD: link displacement l_ref, 0..50000 um (0.001 mm). FORCE: force set-point in offset binary, F = (ref - 32768) mN.</field>
       <field type="int16_t[6]" name="vel" units="mm/s" multiplier="1E-2">Per-link velocity feed-forward dl/dt, 0.01 mm/s (+-327.67 mm/s).</field>
       <field type="int16_t[6]" name="force_ff_mn">Per-link force feed-forward in mN, positive pushes the leg longer (+-32.767 N).</field>
       <field type="uint8_t" name="mode" enum="PALP_MODE">Mode for all six links.</field>
       <field type="uint8_t" name="flags" enum="PALP_SP_FLAG" display="bitmask">Set-point flags.</field>
+      <extensions/>
+      <field type="int16_t[6]" name="soft_dir_q14">POSITION only: the soft direction u in link space, a unit vector in Q14 (16384 = 1.0). Along u the board's position servo has stiffness k_soft_dn_m and damping d_soft_cn_s_m and no integral action; across u it keeps its own gains. All zero (and truncated away): no soft direction, the servo as without this extension. Otherwise sum(u_i^2) must be within 1 % of 2^28, else the frame is rejected. HOLD, FORCE and IDLE ignore it.</field>
+      <field type="uint16_t" name="k_soft_dn_m">Link-space stiffness along soft_dir_q14 in 0.1 N/m (1E-4 N/mm = 1E-4 mN/um), 0..6.5535 N/mm.</field>
+      <field type="uint16_t" name="d_soft_cn_s_m">Link-space damping along soft_dir_q14 in 0.01 N*s/m (1E-5 N*s/mm), 0..0.65535 N*s/mm.</field>
     </message>
     <message id="44001" name="TELEMETRY6">
       <description>Real-time, board to host, CAN FD: the state of all six links, sent once per host period. 47 B (DLC 48) without the wrench, 59 B (DLC 64) with it.</description>

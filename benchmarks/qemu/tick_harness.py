@@ -92,7 +92,7 @@ class Rig:
         f = self.frame
         for i in range(64):
             f[i] = 0
-        n = codec.pack_setpoint6(f, 0, self.seq, self.ref, self.zero, self.zero, MODE_POSITION, 0)
+        n = codec.pack_setpoint6(f, 0, self.seq, self.ref, self.zero, self.zero, MODE_POSITION, 0, self.zero, 0, 0)
         self.port.inject(self.sp_id, f, codec.fd_len(n))
         self.tx0 = self.port.tx_count
 

@@ -88,6 +88,7 @@ class Board:
         self.sp_ref = L.view(self.sp, L.B_REF, N_LINKS)     # um (POSITION/HOLD) or mN (FORCE)
         self.sp_vel = L.view(self.sp, L.B_VEL, N_LINKS)     # um/s
         self.sp_ff = L.view(self.sp, L.B_FF, N_LINKS)       # mN
+        self.sp_soft = L.view(self.sp, L.B_SDIR, N_LINKS)   # soft direction, Q14 (0: none)
         self.sp_staged = False
         self.sp_seq = 0
         self.sp_mode = MODE_POSITION
@@ -213,10 +214,13 @@ class Board:
             self.ctl.bumpless()
             self.ctl.latch_hold()
             # until the host's first set-point the links hold where they are
+            st = self.ctl.st
             for i in range(N_LINKS):
                 self.ctl.ref_um[i] = self.ctl.pos_um[i]
                 self.ctl.vff_ums[i] = 0
                 self.ctl.fff_mn[i] = 0
+                st[L.C_SDIR + i] = 0      # and stiff: no soft direction from an earlier session
+            st[L.C_SON] = 0
             self.req_mode = MODE_HOLD
         return 0
 

@@ -21,15 +21,18 @@ MicroPython board ints >= 2**30 are heap objects: uint32 fields such as t_us sta
 because the board counts them modulo 2**30. float, 64-bit and char fields allocate; only
 control-plane messages have them.
 
-SETPOINT6 (id 44000): payload 40 B (min 40), CRC_EXTRA 137
-  pack_setpoint6(buf, off, seq, ref, vel, force_ff_mn, mode, flags) -> nbytes
-  unpack_setpoint6(buf, n, out, off=0) -> nbytes or -1; out has 21 slots:
+SETPOINT6 (id 44000): payload 56 B (min 40), CRC_EXTRA 137
+  pack_setpoint6(buf, off, seq, ref, vel, force_ff_mn, mode, flags, soft_dir_q14, k_soft_dn_m, d_soft_cn_s_m) -> nbytes
+  unpack_setpoint6(buf, n, out, off=0) -> nbytes or -1; out has 29 slots:
   out[0] seq: uint16_t
   out[1..6] ref: uint16_t[6]
   out[7..12] vel: int16_t[6] mm/s
   out[13..18] force_ff_mn: int16_t[6]
   out[19] mode: uint8_t
   out[20] flags: uint8_t
+  out[21..26] soft_dir_q14: int16_t[6] (extension)
+  out[27] k_soft_dn_m: uint16_t (extension)
+  out[28] d_soft_cn_s_m: uint16_t (extension)
 
 TELEMETRY6 (id 44001): payload 59 B (min 47), CRC_EXTRA 84
   pack_telemetry6(buf, off, t_us, seq, setpoint_seq, status, link_um, p1, p2, mode, force_mn, torque_dnmm) -> nbytes
@@ -164,8 +167,8 @@ PALP_SETUP_SIGNING (id 44108): payload 40 B (min 40), CRC_EXTRA 50
 """
 import struct
 
-PROTOCOL_VERSION = 2
-SCHEMA_HASH = 0xB4EECAE7
+PROTOCOL_VERSION = 3
+SCHEMA_HASH = 0x6AE07054
 MAX_PAYLOAD_LEN = 59
 
 # PALP_CMD
@@ -235,7 +238,7 @@ PALP_STATUS_SETPOINT_REJECTED = 4096
 PALP_STATUS_CALIBRATING = 8192
 
 CRC_EXTRA = {44000: 137, 44001: 84, 44002: 19, 44003: 169, 44004: 77, 44005: 136, 44006: 91, 44100: 16, 44101: 3, 44102: 99, 44103: 76, 44104: 18, 44105: 91, 44106: 212, 44107: 48, 44108: 50}
-MSG_LEN = {44000: 40, 44001: 59, 44002: 8, 44003: 8, 44004: 8, 44005: 7, 44006: 7, 44100: 14, 44101: 28, 44102: 18, 44103: 26, 44104: 21, 44105: 25, 44106: 8, 44107: 47, 44108: 40}
+MSG_LEN = {44000: 56, 44001: 59, 44002: 8, 44003: 8, 44004: 8, 44005: 7, 44006: 7, 44100: 14, 44101: 28, 44102: 18, 44103: 26, 44104: 21, 44105: 25, 44106: 8, 44107: 47, 44108: 40}
 MSG_MIN_LEN = {44000: 40, 44001: 47, 44002: 8, 44003: 8, 44004: 8, 44005: 7, 44006: 7, 44100: 14, 44101: 28, 44102: 18, 44103: 26, 44104: 21, 44105: 19, 44106: 8, 44107: 47, 44108: 40}
 RT_CLASS = {44000: 1, 44001: 2, 44002: 1, 44003: 2, 44004: 2, 44005: 2, 44006: 2}
 
@@ -297,24 +300,27 @@ def _cstr(b, o, size):
 
 
 MSG_ID_SETPOINT6 = 44000
-SETPOINT6_LEN = 40
+SETPOINT6_LEN = 56
 SETPOINT6_MIN_LEN = 40
 SETPOINT6_CRC_EXTRA = 137
-SETPOINT6_NVALUES = 21
+SETPOINT6_NVALUES = 29
 SETPOINT6_SEQ = 0
 SETPOINT6_REF = 1
 SETPOINT6_VEL = 7
 SETPOINT6_FORCE_FF_MN = 13
 SETPOINT6_MODE = 19
 SETPOINT6_FLAGS = 20
+SETPOINT6_SOFT_DIR_Q14 = 21
+SETPOINT6_K_SOFT_DN_M = 27
+SETPOINT6_D_SOFT_CN_S_M = 28
 
 
-def pack_setpoint6(buf, off, seq, ref, vel, force_ff_mn, mode, flags):
+def pack_setpoint6(buf, off, seq, ref, vel, force_ff_mn, mode, flags, soft_dir_q14, k_soft_dn_m, d_soft_cn_s_m):
     """Payload of SETPOINT6 into buf[off:], zero-truncated; returns its length, -1 if buf is short."""
-    if off + 40 > len(buf):
+    if off + 56 > len(buf):
         return -1
-    struct.pack_into('<H6H6h6hBB', buf, off, seq, ref[0], ref[1], ref[2], ref[3], ref[4], ref[5], vel[0], vel[1], vel[2], vel[3], vel[4], vel[5], force_ff_mn[0], force_ff_mn[1], force_ff_mn[2], force_ff_mn[3], force_ff_mn[4], force_ff_mn[5], mode, flags)
-    n = 40
+    struct.pack_into('<H6H6h6hBB6hHH', buf, off, seq, ref[0], ref[1], ref[2], ref[3], ref[4], ref[5], vel[0], vel[1], vel[2], vel[3], vel[4], vel[5], force_ff_mn[0], force_ff_mn[1], force_ff_mn[2], force_ff_mn[3], force_ff_mn[4], force_ff_mn[5], mode, flags, soft_dir_q14[0], soft_dir_q14[1], soft_dir_q14[2], soft_dir_q14[3], soft_dir_q14[4], soft_dir_q14[5], k_soft_dn_m, d_soft_cn_s_m)
+    n = 56
     while n > 1 and buf[off + n - 1] == 0:
         n -= 1
     return n
@@ -327,16 +333,16 @@ def unpack_setpoint6(buf, n, out, off=0):
     """
     if n < 1 or off + n > len(buf):
         return -1
-    if n >= 40:
+    if n >= 56:
         b = buf
         o = off
-        n = 40
+        n = 56
     else:
         b = _Z
         o = 0
         for i in range(n):
             b[i] = buf[off + i]
-        for i in range(n, 40):
+        for i in range(n, 56):
             b[i] = 0
     v = b[o] | (b[o + 1] << 8)
     out[0] = v
@@ -392,6 +398,28 @@ def unpack_setpoint6(buf, n, out, off=0):
     out[19] = v
     v = b[o + 39]
     out[20] = v
+    v = b[o + 40] | (b[o + 41] << 8)
+    v -= (v & 0x8000) << 1
+    out[21] = v
+    v = b[o + 42] | (b[o + 43] << 8)
+    v -= (v & 0x8000) << 1
+    out[22] = v
+    v = b[o + 44] | (b[o + 45] << 8)
+    v -= (v & 0x8000) << 1
+    out[23] = v
+    v = b[o + 46] | (b[o + 47] << 8)
+    v -= (v & 0x8000) << 1
+    out[24] = v
+    v = b[o + 48] | (b[o + 49] << 8)
+    v -= (v & 0x8000) << 1
+    out[25] = v
+    v = b[o + 50] | (b[o + 51] << 8)
+    v -= (v & 0x8000) << 1
+    out[26] = v
+    v = b[o + 52] | (b[o + 53] << 8)
+    out[27] = v
+    v = b[o + 54] | (b[o + 55] << 8)
+    out[28] = v
     return n
 
 MSG_ID_TELEMETRY6 = 44001

@@ -11,6 +11,7 @@
 from array import array
 
 from palp_fw import FIRMWARE_VERSION, codec, mavlink
+from palp_fw import layout as L
 from palp_fw import safety as sf
 from palp_fw.compat import clamp, const
 from palp_fw.control import MODE_FORCE, MODE_POSITION
@@ -173,10 +174,14 @@ class Comms:
         self.c_have |= 1 << link
         if self.c_have == 0x3F:
             b = self.board
+            sp = b.sp
             for i in range(6):
                 b.sp_ref[i] = self.c_ref[i]
                 b.sp_vel[i] = self.c_vel[i]
                 b.sp_ff[i] = self.c_ff[i]
+                sp[L.B_SDIR + i] = 0      # classic CAN carries no soft direction
+            sp[L.B_KS] = 0
+            sp[L.B_DS] = 0
             # widen the 8-bit seq against the last one seen
             last = b.sp_seq if b.sp_staged else b.applied_seq
             seq16 = (last & 0xFF00) | seq8

@@ -23,7 +23,12 @@
 #
 # Position servo: Fref = F_ff + kp (l_ref - l) + kd (v_ff - v) + ki * integral(l_ref - l),
 # stiff enough (tens of rad/s) that the host's reference model G_r (Eq. 5), not the servo,
-# shapes the response.
+# shapes the response. With a soft direction u (a unit vector in link space, SETPOINT6's
+# extension, POSITION only) the servo is an impedance along u at the tick rate: with
+# e_s = u u.e and ev_s = u u.ev,
+#     Fref = F_ff + kp (e - e_s) + kd (ev - ev_s) + k_soft e_s + d_soft ev_s + I,
+#     I += ki (e - e_s)        (no integral along u; what I holds, the weight, it keeps)
+# (palp_fw/kernels.py, _soft_split). u = 0 is the servo above, bit for bit.
 
 from array import array
 
@@ -76,6 +81,7 @@ class LinkControl:
         self.vff_ums = v(st, L.C_VFF, N_LINKS)      # velocity feed-forward
         self.fff_mn = v(st, L.C_FFF, N_LINKS)       # force feed-forward (POSITION) or force set-point (FORCE)
         self.hold_um = v(st, L.C_HOLD, N_LINKS)
+        self.soft_dir = v(st, L.C_SDIR, N_LINKS)    # POSITION's soft direction, Q14 (0: none)
         self.fref_mn = v(st, L.C_FREF, N_LINKS)     # what the force loop tracks (for telemetry and tests)
         # integrators
         self.xint = v(st, L.C_XINT, N_LINKS)        # position servo, mN << 16

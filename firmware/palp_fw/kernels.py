@@ -11,16 +11,20 @@
 # tests/firmware/test_fw_kernels.py runs both over many ticks and compares every word.
 
 from palp_fw.layout import (
+    B_DS,
     B_FF,
     B_FLAGS,
+    B_KS,
     B_MODE,
     B_REF,
+    B_SDIR,
     B_SEQ,
     B_VEL,
     C_A1,
     C_A2,
     C_DAC,
     C_DPOS,
+    C_DS,
     C_EQ,
     C_FFF,
     C_FINT,
@@ -36,6 +40,7 @@ from palp_fw.layout import (
     C_KD,
     C_KI,
     C_KP,
+    C_KS,
     C_P1,
     C_P2,
     C_POFF,
@@ -49,14 +54,19 @@ from palp_fw.layout import (
     C_RKP,
     C_RKV,
     C_RLIM,
+    C_SDIR,
     C_SOFT_HI,
     C_SOFT_LO,
+    C_SON,
     C_UMAX,
     C_VA,
     C_VALVE,
     C_VEL,
     C_VFF,
+    C_XFFF,
     C_XINT,
+    C_XREF,
+    C_XVFF,
     S_EV,
     S_EVMAX,
     S_HI,
@@ -107,6 +117,14 @@ _E_F_MAX = 30000     # mN
 _CENTRE = 2048
 _DAC_MAX = 4095
 _FORCE_OFFSET = 32768
+# the soft direction u (SETPOINT6's extension), Q14: the decoder takes u = 0 or sum(u_i^2)
+# within 1 % of 2**28, so |u_i| <= 16465 (16466**2 > _N2_HI) and |u| <= 1.005
+_U_MAX = 16465
+_N2_LO = 265751102   # 2**28 - 2**28 // 100
+_N2_HI = 271119810   # 2**28 + 2**28 // 100
+_P_MAX = 60000       # um: |u.e| <= 1.005 * sqrt(6) * _E_POS_MAX = 49,240 (clamped all the same)
+_PV_MAX = 40000      # 16 um/s: |u.ev| / 16 <= 1.005 * sqrt(6) * _E_VEL_MAX / 16 = 30,775
+_G_IN_MAX = 16383    # the operands of k_soft and d_soft (<= 65535): 65535 * 16383 < 2**30
 
 
 # ------------------------------------------------------------------ HAL helpers
@@ -243,6 +261,79 @@ def _position_servo(c, ref, vff, fff):
         c[C_FREF + i] = f
 
 
+def _soft_split(c):
+    """POSITION with a soft direction u (c[C_SDIR + i], Q14, a unit vector): the inputs that
+    make _position_servo soft along u. With e = ref - pos and ev = vff - vel (clamped as the
+    servo clamps them), p = u.e and pv = u.ev, it writes for each link
+        C_XREF = pos + (e - u_i p)          the servo then sees the error across u only:
+        C_XVFF = vel + (ev - u_i pv)        kp, kd and the integrator act across u
+        C_XFFF = fff + u_i (k_soft p + d_soft pv)    the force along u, k_soft in 1e-4 mN/um
+                                                     (C_KS), d_soft in 1e-5 mN per um/s (C_DS)
+    so the integrator keeps what it holds (the weight) but gains nothing along u. Fixed point:
+    p in um (2 um into k_soft), pv in 16 um/s, each split rounded to the nearest; every
+    product's bound is beside it."""
+    pq = 0
+    vq = 0
+    for i in range(6):
+        x = c[C_POS + i]
+        e = c[C_REF + i] - x
+        if e > _E_POS_MAX:
+            e = _E_POS_MAX
+        elif e < -_E_POS_MAX:
+            e = -_E_POS_MAX
+        ev = c[C_VFF + i] - c[C_VEL + i]
+        if ev > _E_VEL_MAX:
+            ev = _E_VEL_MAX
+        elif ev < -_E_VEL_MAX:
+            ev = -_E_VEL_MAX
+        c[C_XREF + i] = e
+        c[C_XVFF + i] = ev
+        u = c[C_SDIR + i]
+        pq += (u * e) >> 10             # 16465 * 2e4 = 3.3e8; the sum is um in Q4
+        vq += (u * (ev >> 4)) >> 10     # 16465 * 12500 = 2.1e8; the sum is um/s
+    p = (pq + 8) >> 4                   # um
+    if p > _P_MAX:
+        p = _P_MAX
+    elif p < -_P_MAX:
+        p = -_P_MAX
+    pv = (vq + 8) >> 4                  # 16 um/s
+    if pv > _PV_MAX:
+        pv = _PV_MAX
+    elif pv < -_PV_MAX:
+        pv = -_PV_MAX
+    pk = p >> 1                         # 2 um: 32.8 mm before it clamps
+    if pk > _G_IN_MAX:
+        pk = _G_IN_MAX
+    elif pk < -_G_IN_MAX:
+        pk = -_G_IN_MAX
+    pd = pv                             # 262 mm/s before it clamps
+    if pd > _G_IN_MAX:
+        pd = _G_IN_MAX
+    elif pd < -_G_IN_MAX:
+        pd = -_G_IN_MAX
+    # mN along u: 1e-4 mN/um * 2 um = 1/5000 mN, 1e-5 mN/(um/s) * 16 um/s = 1/6250 mN, rounded
+    fs = (c[C_KS] * pk + 2500) // 5000 + (c[C_DS] * pd + 3125) // 6250    # 65535 * 16383 + 3125 < 2**30
+    if fs > _E_F_MAX:
+        fs = _E_F_MAX
+    elif fs < -_E_F_MAX:
+        fs = -_E_F_MAX
+    for i in range(6):
+        u = c[C_SDIR + i]
+        e = c[C_XREF + i] - ((u * p + 8192) >> 14)      # 16465 * 6e4 = 9.9e8
+        if e > _E_POS_MAX:
+            e = _E_POS_MAX
+        elif e < -_E_POS_MAX:
+            e = -_E_POS_MAX
+        c[C_XREF + i] = c[C_POS + i] + e
+        ev = c[C_XVFF + i] - ((u * pv + 512) >> 10)     # 16465 * 4e4 = 6.6e8; um/s
+        if ev > _E_VEL_MAX:
+            ev = _E_VEL_MAX
+        elif ev < -_E_VEL_MAX:
+            ev = -_E_VEL_MAX
+        c[C_XVFF + i] = c[C_VEL + i] + ev
+        c[C_XFFF + i] = c[C_FFF + i] + ((u * fs + 8192) >> 14)   # 16465 * 3e4 = 4.9e8
+
+
 def _force_servo_valve(c):
     """Fig. 4 force loop, 5/3 servo valve: dac from fref (control.py's header)."""
     kp = c[C_FKP]
@@ -322,7 +413,10 @@ def run(c, mode):
                 f = fmax
             c[C_FREF + i] = f
     elif mode == _HOLD:
-        _position_servo(c, C_HOLD, -1, -1)
+        _position_servo(c, C_HOLD, -1, -1)    # a stiff hold: the soft direction is POSITION's
+    elif c[C_SON]:
+        _soft_split(c)
+        _position_servo(c, C_XREF, C_XVFF, C_XFFF)
     else:
         _position_servo(c, C_REF, C_VFF, C_FFF)
     if c[C_VALVE] == 0:
@@ -350,6 +444,15 @@ def apply_sp(c, sp, force):
             c[C_REF + i] = r
             c[C_VFF + i] = sp[B_VEL + i]
             c[C_FFF + i] = sp[B_FF + i]
+    on = 0
+    for i in range(6):      # the soft direction (POSITION's; the decoder checked it)
+        u = sp[B_SDIR + i]
+        c[C_SDIR + i] = u
+        if u:
+            on = 1
+    c[C_SON] = on
+    c[C_KS] = sp[B_KS]
+    c[C_DS] = sp[B_DS]
     return clamped
 
 
@@ -483,19 +586,33 @@ def after_checks(s, c, pres, flags):
 # ------------------------------------------------------------------ real-time frames
 def rx_setpoint6(rx, n, sp):
     """One received SETPOINT6 frame (n bytes in rx) into sp. A frame of 1..64 bytes whose bytes
-    past the 40-byte payload are zero (zero-truncated, FD-padded); missing bytes read as zero
-    (they are zeroed in rx). Returns seq | mode << 16 | flags << 18, or -1 refused (bad
-    length, mode not a PALP_MODE, a flag bit PALP_SP_FLAG does not define): then sp is
-    untouched."""
+    past the 56-byte payload are zero (zero-truncated, FD-padded); missing bytes read as zero
+    (they are zeroed in rx), so a frame of the 40 bytes before the soft-direction extension
+    has none. Returns seq | mode << 16 | flags << 18, or -1 refused (bad length, mode not a
+    PALP_MODE, a flag bit PALP_SP_FLAG does not define, a soft direction that is neither zero
+    nor a unit vector: sum(u_i^2) off 2**28 by more than 1 %): then sp is untouched."""
     if n < 1 or n > 64:
         return -1
-    for k in range(40, n):
+    for k in range(56, n):
         if rx[k] != 0:
             return -1
-    for k in range(n, 40):
+    for k in range(n, 56):
         rx[k] = 0
     mode = rx[38]
     if mode > 3 or rx[39] > 3:      # a PALP_MODE; flags only PALP_SP_FLAG's CLAMPED | RESYNC
+        return -1
+    n2 = 0
+    for i in range(6):
+        k = 40 + 2 * i
+        v = rx[k] | (rx[k + 1] << 8)
+        if v & 0x8000:
+            v -= 0x10000
+        if v > _U_MAX or v < -_U_MAX:
+            return -1
+        n2 += v * v                 # < 2**28 * 1.01 + 16465**2 < 2**30: it stops above _N2_HI
+        if n2 > _N2_HI:
+            return -1
+    if n2 != 0 and n2 < _N2_LO:
         return -1
     force = mode == _FORCE
     for i in range(6):
@@ -512,6 +629,14 @@ def rx_setpoint6(rx, n, sp):
         if v & 0x8000:
             v -= 0x10000
         sp[B_FF + i] = v
+    for i in range(6):
+        k = 40 + 2 * i
+        v = rx[k] | (rx[k + 1] << 8)
+        if v & 0x8000:
+            v -= 0x10000
+        sp[B_SDIR + i] = v
+    sp[B_KS] = rx[52] | (rx[53] << 8)
+    sp[B_DS] = rx[54] | (rx[55] << 8)
     sp[B_SEQ] = rx[0] | (rx[1] << 8)
     sp[B_MODE] = mode
     sp[B_FLAGS] = rx[39]

@@ -57,6 +57,13 @@ C_RDAC = const(111)
 C_VALVE = const(112)
 C_SOFT_LO = const(113)
 C_SOFT_HI = const(114)
+C_SDIR = const(115)
+C_KS = const(121)
+C_DS = const(122)
+C_SON = const(123)
+C_XREF = const(124)
+C_XVFF = const(130)
+C_XFFF = const(136)
 S_RAIL = const(0)
 S_STUCK = const(12)
 S_LAST = const(24)
@@ -92,6 +99,9 @@ B_FF = const(12)
 B_SEQ = const(18)
 B_MODE = const(19)
 B_FLAGS = const(20)
+B_SDIR = const(21)
+B_KS = const(27)
+B_DS = const(28)
 
 _F_WATCHDOG = const(1)
 _F_PRESSURE = const(2)
@@ -106,6 +116,12 @@ _E_F_MAX = const(30000)
 _CENTRE = const(2048)
 _DAC_MAX = const(4095)
 _FORCE_OFFSET = const(32768)
+_U_MAX = const(16465)
+_N2_LO = const(265751102)
+_N2_HI = const(271119810)
+_P_MAX = const(60000)
+_PV_MAX = const(40000)
+_G_IN_MAX = const(16383)
 
 
 # ------------------------------------------------------------------ HAL helpers
@@ -223,9 +239,75 @@ def run(c: ptr32, mode: int):
             elif f > fmax:
                 f = fmax
             c[C_FREF + i] = f
-    else:               # HOLD (no feed-forwards) or POSITION
-        ref = C_HOLD if mode == 1 else C_REF
+    else:               # HOLD (no feed-forwards, no soft direction) or POSITION
+        ref = C_REF
+        vo = C_VFF
+        fo = C_FFF
         ff = mode != 1
+        if not ff:
+            ref = C_HOLD
+        elif c[C_SON]:      # soft along u: kernels._soft_split, the servo then on its outputs
+            pq = 0
+            vq = 0
+            for i in range(6):
+                e = c[C_REF + i] - c[C_POS + i]
+                if e > _E_POS_MAX:
+                    e = _E_POS_MAX
+                elif e < -_E_POS_MAX:
+                    e = -_E_POS_MAX
+                ev = c[C_VFF + i] - c[C_VEL + i]
+                if ev > _E_VEL_MAX:
+                    ev = _E_VEL_MAX
+                elif ev < -_E_VEL_MAX:
+                    ev = -_E_VEL_MAX
+                c[C_XREF + i] = e
+                c[C_XVFF + i] = ev
+                u = c[C_SDIR + i]
+                pq += (u * e) >> 10
+                vq += (u * (ev >> 4)) >> 10
+            p = (pq + 8) >> 4
+            if p > _P_MAX:
+                p = _P_MAX
+            elif p < -_P_MAX:
+                p = -_P_MAX
+            pv = (vq + 8) >> 4
+            if pv > _PV_MAX:
+                pv = _PV_MAX
+            elif pv < -_PV_MAX:
+                pv = -_PV_MAX
+            pk = p >> 1
+            if pk > _G_IN_MAX:
+                pk = _G_IN_MAX
+            elif pk < -_G_IN_MAX:
+                pk = -_G_IN_MAX
+            pd = pv
+            if pd > _G_IN_MAX:
+                pd = _G_IN_MAX
+            elif pd < -_G_IN_MAX:
+                pd = -_G_IN_MAX
+            fs = (c[C_KS] * pk + 2500) // 5000 + (c[C_DS] * pd + 3125) // 6250
+            if fs > _E_F_MAX:
+                fs = _E_F_MAX
+            elif fs < -_E_F_MAX:
+                fs = -_E_F_MAX
+            for i in range(6):
+                u = c[C_SDIR + i]
+                e = c[C_XREF + i] - ((u * p + 8192) >> 14)
+                if e > _E_POS_MAX:
+                    e = _E_POS_MAX
+                elif e < -_E_POS_MAX:
+                    e = -_E_POS_MAX
+                c[C_XREF + i] = c[C_POS + i] + e
+                ev = c[C_XVFF + i] - ((u * pv + 512) >> 10)
+                if ev > _E_VEL_MAX:
+                    ev = _E_VEL_MAX
+                elif ev < -_E_VEL_MAX:
+                    ev = -_E_VEL_MAX
+                c[C_XVFF + i] = c[C_VEL + i] + ev
+                c[C_XFFF + i] = c[C_FFF + i] + ((u * fs + 8192) >> 14)
+            ref = C_XREF
+            vo = C_XVFF
+            fo = C_XFFF
         kp = c[C_KP]
         kd = c[C_KD]
         ki = c[C_KI]
@@ -239,7 +321,7 @@ def run(c: ptr32, mode: int):
                 e = -_E_POS_MAX
             ev = 0 - c[C_VEL + i]
             if ff:
-                ev += c[C_VFF + i]
+                ev += c[vo + i]
             if ev > _E_VEL_MAX:
                 ev = _E_VEL_MAX
             elif ev < -_E_VEL_MAX:
@@ -252,7 +334,7 @@ def run(c: ptr32, mode: int):
             c[C_XINT + i] = xi
             f = ((kp * e) >> 10) + ((kd * ev) >> 12) + (xi >> 16)
             if ff:
-                f += c[C_FFF + i]
+                f += c[fo + i]
             if f > fmax:
                 f = fmax
             elif f < 0 - fmax:
@@ -332,6 +414,15 @@ def apply_sp(c: ptr32, sp: ptr32, force: int) -> int:
             c[C_REF + i] = r
             c[C_VFF + i] = sp[B_VEL + i]
             c[C_FFF + i] = sp[B_FF + i]
+    on = 0
+    for i in range(6):
+        u = sp[B_SDIR + i]
+        c[C_SDIR + i] = u
+        if u:
+            on = 1
+    c[C_SON] = on
+    c[C_KS] = sp[B_KS]
+    c[C_DS] = sp[B_DS]
     return clamped
 
 
@@ -494,13 +585,26 @@ def after_checks(s: ptr32, c: ptr32, pres: ptr32, flags: int) -> int:
 def rx_setpoint6(rx: ptr8, n: int, sp: ptr32) -> int:
     if n < 1 or n > 64:
         return -1
-    for k in range(40, n):
+    for k in range(56, n):
         if rx[k] != 0:
             return -1
-    for k in range(n, 40):
+    for k in range(n, 56):
         rx[k] = 0
     mode = rx[38]
     if mode > 3 or rx[39] > 3:      # a PALP_MODE; flags only PALP_SP_FLAG's CLAMPED | RESYNC
+        return -1
+    n2 = 0                          # the soft direction: zero or a unit vector (kernels.py)
+    for i in range(6):
+        k = 40 + 2 * i
+        v = rx[k] | (rx[k + 1] << 8)
+        if v & 0x8000:
+            v -= 0x10000
+        if v > _U_MAX or v < -_U_MAX:
+            return -1
+        n2 += v * v
+        if n2 > _N2_HI:
+            return -1
+    if n2 != 0 and n2 < _N2_LO:
         return -1
     off = _FORCE_OFFSET if mode == 2 else 0
     for i in range(6):
@@ -516,6 +620,13 @@ def rx_setpoint6(rx: ptr8, n: int, sp: ptr32) -> int:
         if v & 0x8000:
             v -= 0x10000
         sp[B_FF + i] = v
+        k = 40 + 2 * i
+        v = rx[k] | (rx[k + 1] << 8)
+        if v & 0x8000:
+            v -= 0x10000
+        sp[B_SDIR + i] = v
+    sp[B_KS] = rx[52] | (rx[53] << 8)
+    sp[B_DS] = rx[54] | (rx[55] << 8)
     sp[B_SEQ] = rx[0] | (rx[1] << 8)
     sp[B_MODE] = mode
     sp[B_FLAGS] = rx[39]

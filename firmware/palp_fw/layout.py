@@ -55,7 +55,14 @@ C_RDAC = const(111)
 C_VALVE = const(112)   # VALVE_SERVO / VALVE_REGULATOR
 C_SOFT_LO = const(113)  # um
 C_SOFT_HI = const(114)
-C_N = const(115)
+C_SDIR = const(115)    # 6: POSITION's soft direction u in link space, Q14 (SETPOINT6 extension); 0 = none
+C_KS = const(121)      # stiffness along u, 0.1 N/m = 1e-4 mN/um (0..65535)
+C_DS = const(122)      # damping along u, 0.01 N*s/m = 1e-5 mN per um/s (0..65535)
+C_SON = const(123)     # 1 when u is not all zero (apply_sp sets it): the servo's soft branch
+C_XREF = const(124)    # 6: the soft branch's inputs to the servo (kernels._soft_split): um,
+C_XVFF = const(130)    # 6: um/s,
+C_XFFF = const(136)    # 6: mN
+C_N = const(142)
 
 # ---- Safety.st: counters (12 channels or 6 links), thresholds, then the trip events a kernel
 # found (code, link, value; Safety.flush() trips them in order)
@@ -97,7 +104,10 @@ B_FF = const(12)       # mN
 B_SEQ = const(18)      # header of the last decoded SETPOINT6
 B_MODE = const(19)
 B_FLAGS = const(20)
-B_N = const(21)
+B_SDIR = const(21)     # 6: soft direction, Q14, checked by the decoder (a unit vector or all zero)
+B_KS = const(27)       # 0.1 N/m
+B_DS = const(28)       # 0.01 N*s/m
+B_N = const(29)
 
 # ---- the board's states and the parts of the tick (PALP_FAULT_INTERNAL's value is
 # step << 8 | exception kind; safety.INTERNAL_STEP_NAMES names them); board.py re-exports them

@@ -1,14 +1,21 @@
 """Real-time CAN frames: physical-unit dataclasses <-> header-less MAVLink-2 payloads.
 
 API (units: mm, mm/s, N, N*mm, kPa gauge, us):
-    Setpoint(seq, mode, ref[6], vel_mm_s[6], force_ff_n[6], flags=0, node=1)
+    Setpoint(seq, mode, ref[6], vel_mm_s[6], force_ff_n[6], flags=0, node=1,
+             soft_dir=None, k_soft_n_mm=0.0, d_soft_n_s_mm=0.0)
         ref is the link displacement l_ref in mm (POSITION, HOLD) or the link force in N (FORCE).
+        soft_dir (6,) is a direction in link space along which the board's position servo has
+        stiffness k_soft_n_mm (N/mm) and damping d_soft_n_s_mm (N*s/mm) instead of its own
+        gains, and no integral action (POSITION only; protocol/README.md, "Soft direction").
+        It is normalised before it goes on the wire; None = no soft direction. CAN FD only.
     Telemetry(seq, setpoint_seq, t_us, status, mode, link_mm[6], p1_kpa[6], p2_kpa[6],
               wrench=None or (6,) [Fx, Fy, Fz N, Tx, Ty, Tz N*mm], node=1)
     encode_setpoint(sp, node=None, fd=True, stroke_mm=50.0) -> list[can.Message]
         1 frame on CAN FD (SETPOINT6), 6 on classic CAN (SETPOINT_LINK). Values outside the
         physical range are clamped and PALP_SP_FLAG_CLAMPED is set; a non-finite ref turns the
-        frame into HOLD (the board keeps its current lengths) and is flagged too.
+        frame into HOLD (the board keeps its current lengths) and is flagged too. A zero or
+        non-finite soft_dir becomes no soft direction, flagged. A soft direction on classic
+        CAN is a ValueError (SETPOINT_LINK cannot carry it).
     setpoint_to_raw(sp, stroke_mm=50.0) -> RawSetpoint   the integers that go on the wire
     encode_telemetry(tm, node=None, fd=True) -> list[can.Message]
         1 frame on CAN FD (TELEMETRY6); on classic: 6 TELEMETRY_LINK, WRENCH_FORCE and
@@ -52,6 +59,16 @@ MODE_NAMES = {MODE_IDLE: "IDLE", MODE_HOLD: "HOLD", MODE_FORCE: "FORCE", MODE_PO
 SP_FLAG_CLAMPED = mav.PALP_SP_FLAG_CLAMPED
 SP_FLAG_RESYNC = mav.PALP_SP_FLAG_RESYNC
 SP_FLAGS = SP_FLAG_CLAMPED | SP_FLAG_RESYNC  # every PALP_SP_FLAG bit; the others are refused
+# the soft direction (SETPOINT6 extension): a unit vector in Q14, stiffness in 0.1 N/m (1e-4 N/mm),
+# damping in 0.01 N*s/m (1e-5 N*s/mm); a receiver refuses a direction whose squared norm
+# (Q28) is off 2**28 by more than SOFT_NORM_TOL (1 %), as the board does (palp_fw/kernels.py)
+SOFT_Q = 16384
+SOFT_K_PER_N_MM = 1e4
+SOFT_D_PER_N_S_MM = 1e5
+SOFT_K_MAX_N_MM = 65535 / SOFT_K_PER_N_MM
+SOFT_D_MAX_N_S_MM = 65535 / SOFT_D_PER_N_S_MM
+SOFT_NORM2_LO = (1 << 28) - (1 << 28) // 100
+SOFT_NORM2_HI = (1 << 28) + (1 << 28) // 100
 BOARD_TICKS = 1 << 30  # t_us counts modulo 2**30 (MicroPython's ticks_us period)
 STATUS_FT_PRESENT = mav.PALP_STATUS_FT_PRESENT
 
@@ -84,6 +101,9 @@ class Setpoint:
     force_ff_n: np.ndarray = field(default_factory=_zeros6)  # (6,) N feed-forward
     flags: int = 0
     node: int = 1
+    soft_dir: np.ndarray | None = None  # (6,) unit vector in link space, None = no soft direction
+    k_soft_n_mm: float = 0.0  # link-space stiffness along soft_dir, N/mm (= mN/um)
+    d_soft_n_s_mm: float = 0.0  # link-space damping along soft_dir, N*s/mm
 
 
 @dataclass
@@ -174,6 +194,9 @@ class RawSetpoint:
     ref: list[int]
     vel: list[int]
     force_ff: list[int]
+    soft_dir: list[int] = field(default_factory=lambda: [0] * N_LINKS)  # Q14; all zero: none
+    k_soft: int = 0  # 0.1 N/m
+    d_soft: int = 0  # 0.01 N*s/m
 
 
 def _clamp_round(values, scale: float, lo: int, hi: int, n: int = N_LINKS) -> tuple[list[int], bool, bool]:
@@ -234,9 +257,55 @@ def setpoint_to_raw(sp: Setpoint, stroke_mm: float = STROKE_MM) -> RawSetpoint:
         # a NaN reference cannot be obeyed: HOLD keeps the lengths the board has now
         mode = MODE_HOLD
         ref = [0] * N_LINKS
-    if c1 or c2 or c3 or bad_ref or bad_vel or bad_ff:
+    soft, ks, ds, c4 = _soft_raw(sp)
+    if c1 or c2 or c3 or c4 or bad_ref or bad_vel or bad_ff:
         flags |= SP_FLAG_CLAMPED
-    return RawSetpoint(int(sp.seq) & 0xFFFF, mode, flags, ref, vel, ff)
+    return RawSetpoint(int(sp.seq) & 0xFFFF, mode, flags, ref, vel, ff, soft, ks, ds)
+
+
+_NO_SOFT = (0,) * N_LINKS
+
+
+def _gain_raw(x, scale: float, what: str) -> tuple[int, bool]:
+    """A soft gain in wire units, clamped to 0..65535 (flagged); non-finite -> 0, flagged."""
+    try:
+        x = float(x)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be a number, got {x!r}") from None
+    if not math.isfinite(x):
+        return 0, True
+    r = round(x * scale)
+    if r < 0:
+        return 0, True
+    if r > 65535:
+        return 65535, True
+    return r, False
+
+
+def _soft_raw(sp: Setpoint) -> tuple[list[int], int, int, bool]:
+    """(soft_dir Q14, k_soft, d_soft, clamped) of a set-point. No soft direction: zeros (and the
+    gains, meaningless without one, are not sent); a zero or non-finite direction: zeros, flagged."""
+    if sp.soft_dir is None:
+        return list(_NO_SOFT), 0, 0, False
+    try:
+        u = [float(x) for x in np.asarray(sp.soft_dir, dtype=float).reshape(-1)]
+    except (TypeError, ValueError):
+        raise ValueError(f"soft_dir must be {N_LINKS} numbers or None, got {sp.soft_dir!r}") from None
+    if len(u) != N_LINKS:
+        raise ValueError(f"soft_dir must have {N_LINKS} values (one per link), got shape {np.shape(sp.soft_dir)}")
+    norm = math.hypot(*u) if all(math.isfinite(x) for x in u) else 0.0
+    if not (norm > 0.0 and math.isfinite(norm)):
+        return list(_NO_SOFT), 0, 0, True
+    q = [round(x / norm * SOFT_Q) for x in u]
+    ks, ck = _gain_raw(sp.k_soft_n_mm, SOFT_K_PER_N_MM, "k_soft_n_mm")
+    ds, cd = _gain_raw(sp.d_soft_n_s_mm, SOFT_D_PER_N_S_MM, "d_soft_n_s_mm")
+    return q, ks, ds, ck or cd
+
+
+def soft_dir_ok(q) -> bool:
+    """A Q14 soft direction a receiver takes: all zero, or squared norm within 1 % of 2**28."""
+    n2 = sum(int(v) * int(v) for v in q)
+    return n2 == 0 or SOFT_NORM2_LO <= n2 <= SOFT_NORM2_HI
 
 
 def _truncate(payload: bytes) -> bytes:
@@ -263,8 +332,12 @@ def encode_setpoint(sp: Setpoint, node: int | None = None, fd: bool = True,
 def encode_raw_setpoint(r: RawSetpoint, node: int, fd: bool = True) -> list[can.Message]:
     """Frames for set-point wire integers already clamped by :func:`setpoint_to_raw`."""
     if fd:
-        payload = _STRUCT[ids.MSG_SETPOINT6].pack(r.seq, *r.ref, *r.vel, *r.force_ff, r.mode, r.flags)
+        payload = _STRUCT[ids.MSG_SETPOINT6].pack(r.seq, *r.ref, *r.vel, *r.force_ff, r.mode, r.flags,
+                                                  *r.soft_dir, r.k_soft, r.d_soft)
         return [_frame(ids.MSG_SETPOINT6, node, payload, True)]
+    if any(r.soft_dir):
+        raise ValueError("a soft direction needs CAN FD: classic CAN's SETPOINT_LINK cannot carry it "
+                         "(send it on CAN FD as SETPOINT6, or leave soft_dir None)")
     s = _STRUCT[ids.MSG_SETPOINT_LINK]
     return [
         _frame(ids.MSG_SETPOINT_LINK, node,
@@ -392,9 +465,17 @@ def _decode(msg, can_id: int, data: bytes) -> Decoded:
             return Rejected(f"set-point mode {mode} is not a PALP_MODE", can_id, data)
         if v[20] & ~SP_FLAGS:
             return Rejected(f"set-point flags 0x{v[20]:x} hold bits that are not PALP_SP_FLAG", can_id, data)
+        soft = None
+        if any(v[21:27]):
+            if not soft_dir_ok(v[21:27]):
+                return Rejected(f"set-point soft direction {list(v[21:27])} (Q14) is not a unit vector "
+                                "(squared norm off 2**28 by more than 1 %)", can_id, data)
+            soft = np.asarray(v[21:27], dtype=float) / SOFT_Q
         return Setpoint(seq=v[0], mode=mode, ref=_ref_to_physical(v[1:7], mode),
                         vel_mm_s=np.asarray(v[7:13], dtype=float) / 100.0,
-                        force_ff_n=np.asarray(v[13:19], dtype=float) / UM_PER_MM, flags=v[20], node=node)
+                        force_ff_n=np.asarray(v[13:19], dtype=float) / UM_PER_MM, flags=v[20], node=node,
+                        soft_dir=soft, k_soft_n_mm=v[27] / SOFT_K_PER_N_MM,
+                        d_soft_n_s_mm=v[28] / SOFT_D_PER_N_S_MM)
     if mt == ids.MSG_TELEMETRY6:
         if v[0] >= BOARD_TICKS:
             return Rejected(f"board time t_us {v[0]} is not below 2**30", can_id, data)

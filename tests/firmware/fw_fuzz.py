@@ -5,7 +5,8 @@
 # A board at rest mid-stroke on a port whose CAN receive queue the fuzzer fills. Each tick gets
 # 0..8 frames drawn from:
 #   random      any id (ours, another node's, any 29-bit value), any length 0..64, random bytes
-#   realtime    golden payloads (protocol/vectors/golden.json) and fresh set-points, bit-flipped,
+#   realtime    golden payloads (protocol/vectors/golden.json) and fresh set-points (SETPOINT6
+#               with no soft direction, a unit one, one just off unit or any 6 int16), bit-flipped,
 #               cut, extended with zeros or garbage, sent on the set-point ids (and others)
 #   control     MAVLink 2 packets with a valid CRC (and a valid signature when the board has a
 #               key) around hostile payloads: NaN/inf/subnormal floats, non-ASCII, empty and
@@ -19,14 +20,16 @@
 #
 # Counted: frames delivered, ticks, exceptions escaping Board.tick (`escaped`), exceptions the
 # tick's guard caught (`caught`: a decoder that raised instead of refusing), invariant
-# violations (a valve command outside 0..4095, an applied reference outside the soft limits),
-# and ticks slower than `hang_us` (`hangs`). A healthy firmware has all four at 0.
+# violations (a valve command outside 0..4095, an applied reference outside the soft limits,
+# a soft direction in force that is neither zero nor a unit vector), and ticks slower than
+# `hang_us` (`hangs`). A healthy firmware has all four at 0.
 
 import struct
 
 from palp_fw import codec, mavlink
+from palp_fw import layout as L
 from palp_fw.board import Board
-from palp_fw.control import MODE_FORCE, MODE_IDLE
+from palp_fw.control import MODE_FORCE, MODE_IDLE, MODE_POSITION
 from palp_fw.params import TABLE
 
 try:
@@ -54,6 +57,14 @@ _CONFIGS = (  # fd, key, valve_type, telemetry_every
     (True, None, 1, 5),
     (False, None, 1, 1),
 )
+
+
+# SETPOINT6 soft directions: unit vectors in Q14 (squared norms within 0.01 % of 2**28)
+_SOFT_DIRS = ((16384, 0, 0, 0, 0, 0), (0, 0, -16384, 0, 0, 0), (6689, 6689, 6689, 6689, 6689, 6689),
+              (11585, -11585, 0, 0, 0, 0), (9459, 0, 9459, 0, -9459, 0), (8192, -8192, 8192, -8192, 0, 0),
+              (0, 0, 0, 0, 0, -16384))
+_SOFT_LO = (1 << 28) - (1 << 28) // 100   # what the board takes: zero or within 1 % of 2**28
+_SOFT_HI = (1 << 28) + (1 << 28) // 100
 
 
 # the message types an id of ours may carry: 0 (control plane) and the dialect's ids
@@ -184,7 +195,7 @@ class Fuzzer:
         self.payload = bytearray(255)
         self.frame = bytearray(64)
         self.counts = {"frames": 0, "ticks": 0, "boards": 0, "escaped": 0, "caught": 0, "violations": 0,
-                       "hangs": 0, "max_tick_us": 0, "applied": 0, "armed_ticks": 0, "faults": 0,
+                       "hangs": 0, "max_tick_us": 0, "applied": 0, "armed_ticks": 0, "soft_ticks": 0, "faults": 0,
                        "rx_errors": 0, "sp_rejected": 0, "ctrl_packets": 0}
         self.first_problem = None
         self.cfg = 0
@@ -284,15 +295,31 @@ class Fuzzer:
         cid = codec.make_id(codec.CLASS_SETPOINT, mid, NODE) if r.below(4) else self._ids()
         self.port.queue(cid, self._mutate(payload) if r.below(4) else payload)
 
+    def _soft(self, hostile):
+        """A SETPOINT6 soft direction and its gains: none, a unit vector; `hostile`: also one
+        component off by up to 1,000 (about 6 %) or any 6 int16."""
+        r = self.rng
+        k = r.below(5 if hostile else 3)
+        if k == 0:
+            return [0] * 6, 0, 0
+        u = list(r.pick(_SOFT_DIRS))
+        if k == 3:
+            u[r.below(6)] += r.below(2001) - 1000
+        elif k == 4:
+            u = [r.below(65536) - 32768 for _ in range(6)]
+        return u, r.below(65536) if r.chance(4) else r.below(2000), r.below(65536) if r.chance(4) else r.below(200)
+
     def _setpoint_payload(self, mid, mode, link):
         r = self.rng
-        b = bytearray(40)
+        b = bytearray(56)
         self.sp_seq = (self.sp_seq + 1) & 0xFFFF
         if mid == codec.MSG_ID_SETPOINT6:
             ref = [r.below(65536) if r.chance(8) else 20000 + r.below(10000) for _ in range(6)]
             vel = [r.below(65536) - 32768 if r.chance(8) else r.below(2001) - 1000 for _ in range(6)]
             ff = [r.below(65536) - 32768 if r.chance(8) else r.below(2001) - 1000 for _ in range(6)]
-            n = codec.pack_setpoint6(b, 0, self.sp_seq, ref, vel, ff, mode, r.below(4) if r.chance(4) else 0)
+            u, ks, ds = self._soft(True)
+            n = codec.pack_setpoint6(b, 0, self.sp_seq, ref, vel, ff, mode, r.below(4) if r.chance(4) else 0,
+                                     u, ks, ds)
         else:
             ref = r.below(65536) if r.chance(8) else 20000 + r.below(10000)
             n = codec.pack_setpoint_link(b, 0, ref, r.below(2001) - 1000, r.below(2001) - 1000,
@@ -307,9 +334,10 @@ class Fuzzer:
         ref = [20000 + r.below(10000) for _ in range(6)] if mode != MODE_FORCE else [32768 + r.below(2001) - 1000 for _ in range(6)]
         if mode == MODE_IDLE and r.below(2):
             ref = [0] * 6
-        b = bytearray(40)
+        b = bytearray(56)
         if self.fd:
-            n = codec.pack_setpoint6(b, 0, self.sp_seq, ref, [0] * 6, [0] * 6, mode, 0)
+            u, ks, ds = self._soft(False)
+            n = codec.pack_setpoint6(b, 0, self.sp_seq, ref, [0] * 6, [0] * 6, mode, 0, u, ks, ds)
             self.port.queue(self.id_sp6, bytes(b[:n]) + bytes(codec.fd_len(n) - n))
             return
         for i in range(6):
@@ -500,11 +528,20 @@ class Fuzzer:
             self._problem("caught in the tick: code 0x%x" % b.internal_last)
         if b.armed:
             c["armed_ticks"] += 1
+            if b.mode == MODE_POSITION and b.ctl.st[L.C_SON]:
+                c["soft_ticks"] += 1         # the loops ran soft along a direction
         for d in b.ctl.dac:
             if d < 0 or d > 4095:
                 c["violations"] += 1
                 self._problem("valve command %d" % d)
                 break
+        st = b.ctl.st
+        n2 = 0
+        for i in range(6):
+            n2 += st[L.C_SDIR + i] * st[L.C_SDIR + i]
+        if (n2 != 0) != (st[L.C_SON] != 0) or (n2 and not _SOFT_LO <= n2 <= _SOFT_HI):
+            c["violations"] += 1
+            self._problem("soft direction %r in force (on %d)" % (list(b.ctl.soft_dir), st[L.C_SON]))
         if b.applied_seq != seq0 and b.req_mode != MODE_FORCE:
             c["applied"] += 1
             lo = b.ctl.soft_lo_um
@@ -532,7 +569,7 @@ class Fuzzer:
 def report(counts, first_problem):
     """One line of counts (what bench_fuzz and the tests parse)."""
     keys = ("frames", "ticks", "boards", "escaped", "caught", "violations", "hangs", "max_tick_us", "applied",
-            "armed_ticks", "ctrl_packets", "faults", "rx_errors", "sp_rejected")
+            "armed_ticks", "soft_ticks", "ctrl_packets", "faults", "rx_errors", "sp_rejected")
     line = "fuzz: " + " ".join("%s=%d" % (k, counts[k]) for k in keys)
     if first_problem:
         line += "\nfuzz-first-problem: " + first_problem

@@ -13,7 +13,7 @@ sp = bytearray(64)
 ref = [25000] * 6
 zero = [0] * 6
 for k in range(300):
-    codec.pack_setpoint6(sp, 0, k + 1, ref, zero, zero, codec.PALP_MODE_POSITION, 0)
+    codec.pack_setpoint6(sp, 0, k + 1, ref, zero, zero, codec.PALP_MODE_POSITION, 0, zero, 0, 0)
     port.can.rx.append((codec.make_id(codec.CLASS_SETPOINT, codec.MSG_ID_SETPOINT6, 1), bytes(sp[:48])))
     port.timer.cb(port.timer)  # the hard IRQ; the scheduled tick runs before the next bytecodes
     for _ in range(3):

@@ -4,7 +4,8 @@
 #
 # 1. Ticks: two boards, one on each, on identical stub plants, fed the same CAN frames, run
 #    for thousands of ticks through arming, POSITION, HOLD, FORCE and IDLE set-points, clamped
-#    references, sequence gaps, supply loss, a pressure sensor at its rail, an encoder jump, a
+#    references, soft directions (unit vectors with gains up to their extremes, and refused
+#    non-unit ones), sequence gaps, supply loss, a pressure sensor at its rail, an encoder jump, a
 #    watchdog trip, CLEAR_FAULT and re-arming; servo valve on CAN FD and regulator on classic
 #    CAN. After every tick every word of both boards' state arrays, their staged set-points,
 #    fault latches and queues, and every byte sent must be equal.
@@ -91,12 +92,32 @@ def same(a, b, tick):
     return True
 
 
-def frames(fd, seq, mode, refs, vel, ff):
+# soft directions, Q14 unit vectors (squared norms within 0.01 % of 2**28), and one that is not
+DIRS = ((16384, 0, 0, 0, 0, 0), (6689, 6689, 6689, 6689, 6689, 6689), (11585, -11585, 0, 0, 0, 0),
+        (-9459, 0, 9459, 0, -9459, 0), (8192, 8192, -8192, -8192, 0, 0), (0, 0, 0, 0, 0, -16384),
+        (1638, -3277, 4915, -6554, 8192, -9830))
+NOT_UNIT = (20000, 0, 0, 0, 0, 0)
+NO_SOFT = (0, 0, 0, 0, 0, 0)
+
+
+def soft_for(t):
+    """The soft direction and gains of the set-point sent at tick t (none for a while in each
+    cycle, the gains' extremes now and then, a refused direction now and then)."""
+    if t % 2000 < 150:
+        return NO_SOFT, 0, 0
+    if t % 173 == 11:
+        return NOT_UNIT, 5000, 100
+    k = 65535 if t % 250 < 20 else (t * 37) % 20000
+    d = 65535 if t % 310 < 20 else (t * 11) % 3000
+    return DIRS[(t // 53) % len(DIRS)], k, d
+
+
+def frames(fd, seq, mode, refs, vel, ff, soft=NO_SOFT, ks=0, ds=0):
     """The host's set-point as CAN frames (id, bytes, length)."""
     out = []
     buf = bytearray(64)
     if fd:
-        n = codec.pack_setpoint6(buf, 0, seq, refs, vel, ff, mode, 0)
+        n = codec.pack_setpoint6(buf, 0, seq, refs, vel, ff, mode, 0, soft, ks, ds)
         out.append((codec.make_id(codec.CLASS_SETPOINT, codec.MSG_ID_SETPOINT6, 1), bytes(buf), codec.fd_len(n)))
         return out
     for i in range(6):
@@ -144,7 +165,8 @@ def scenario(valve, fd, n_ticks):
                     refs[i] = 25000 + 15 * w + (30000 if t % 211 == 5 and i == 2 else 0)  # now and then clamped
                 vel[i] = w
                 ff[i] = -300 + w
-            for f in frames(fd, seq, mode, refs, vel, ff):
+            soft, ks, ds = soft_for(t) if fd else (NO_SOFT, 0, 0)
+            for f in frames(fd, seq, mode, refs, vel, ff, soft, ks, ds):
                 for r in rigs:
                     r.port.inject(f[0], f[1], f[2])
         if t == 400:
@@ -197,6 +219,13 @@ def kernel_calls(n):
             c1[L.C_XINT + i] = rnd(-c1[L.C_ILIM], c1[L.C_ILIM])
             c1[L.C_FINT + i] = rnd(-(c1[L.C_UMAX] << 16), c1[L.C_UMAX] << 16)
             c1[L.C_DAC + i] = rnd(0, 4095)
+        u = DIRS[rnd(0, len(DIRS) - 1)] if rnd(0, 2) else NO_SOFT
+        sgn = 1 if rnd(0, 1) else -1
+        for i in range(6):
+            c1[L.C_SDIR + i] = sgn * u[i]
+        c1[L.C_SON] = 0 if u is NO_SOFT else 1
+        c1[L.C_KS] = 65535 if rnd(0, 5) == 0 else rnd(0, 65535)
+        c1[L.C_DS] = 65535 if rnd(0, 5) == 0 else rnd(0, 65535)
         c1[L.C_PRIMED] = it & 1
         c1[L.C_VALVE] = (it >> 1) & 1
         if c1[L.C_VALVE]:
@@ -209,6 +238,13 @@ def kernel_calls(n):
         pres = array("i", [rnd(0, 4095) if rnd(0, 3) else 4095 for _ in range(12)])
         sp = array("i", [rnd(-40000, 70000) for _ in range(L.B_N)])
         rx = bytearray(rnd(0, 255) if k < 40 else (0 if rnd(0, 7) else 1) for k in range(64))
+        kind = rnd(0, 3)                    # the soft direction: none, unit, random, near unit
+        if kind:
+            u = DIRS[rnd(0, len(DIRS) - 1)]
+            for i in range(6):
+                v = rnd(-32768, 32767) if kind == 2 else u[i] + (rnd(-200, 200) if kind == 3 and i == 0 else 0)
+                rx[40 + 2 * i] = v & 0xFF
+                rx[41 + 2 * i] = (v >> 8) & 0xFF
         h = (rnd(0, 0x3FFFFFFF), rnd(0, 0xFFFF), rnd(0, 0xFFFF), rnd(0, 0x1FFF), rnd(0, 3))
         w = array("i", [rnd(-32768, 32767) for _ in range(6)])
         mode = rnd(0, 3)

@@ -52,6 +52,13 @@ def test_the_fuzz_reaches_armed_boards_that_apply_set_points_and_the_control_pla
     assert counts["armed_ticks"] > counts["ticks"] // 4 and counts["applied"] > 100 and counts["ctrl_packets"] > 1000
 
 
+def test_the_fuzz_reaches_boards_whose_servo_runs_soft_along_a_direction(cpython_run):
+    # SETPOINT6 frames with the soft-direction extension (unit, just off unit, garbage) meet
+    # armed boards: the valid ones are applied and the loops run soft; the rest are refused
+    counts, _ = cpython_run
+    assert counts["soft_ticks"] > 100 and counts["sp_rejected"] > 0
+
+
 def test_the_fuzzer_counts_a_decoder_that_raises(monkeypatch):
     from palp_fw.comms import Comms
 
@@ -71,7 +78,7 @@ def test_the_same_fuzz_slice_under_micropython_counts_what_cpython_counts(microp
     r = micropython.run(code=code, data={ROOT / "tests" / "firmware" / "fw_fuzz.py": "/lib/fw_fuzz.py",
                                          GOLDEN: "/golden.json"})
     assert r.returncode == 0, r.stderr
-    mp = fw_fuzz.Fuzzer(seed=SEED, golden=json.loads(GOLDEN.read_text()))
+    mp = fw_fuzz.Fuzzer(seed=SEED, golden=json.loads(GOLDEN.read_text()), hang_us=HANG_US)
     expected = fw_fuzz.report(mp.run(MICROPYTHON_FRAMES), mp.first_problem)
     got = [x for x in r.stdout.splitlines() if x.startswith("fuzz: ")][-1]
     strip = lambda line: " ".join(w for w in line.split() if not w.startswith("max_tick_us="))  # noqa: E731

@@ -73,7 +73,16 @@ def test_the_kernels_repeat_the_codec_and_safety_numbers():
                                                     sf.FAULT_POSITION_LIMIT, sf.FAULT_SENSOR,
                                                     sf.FAULT_SUPPLY_LOSS, sf.NO_LINK)
     assert (codec.PALP_SP_FLAG_CLAMPED, codec.PALP_SP_FLAG_RESYNC) == (1, 2)   # ticker.rx_setpoint6
-    assert codec.SETPOINT6_LEN == 40 and codec.TELEMETRY6_LEN == 59
+    assert codec.SETPOINT6_LEN == 56 and codec.SETPOINT6_MIN_LEN == 40 and codec.TELEMETRY6_LEN == 59
+    assert codec.SETPOINT6_SOFT_DIR_Q14 == codec.SETPOINT6_NVALUES - 8     # rx_setpoint6 reads it at byte 40
+
+
+def test_the_board_takes_the_soft_directions_the_host_decoder_takes():
+    from palp_fw import kernels
+    from palp_protocol import frames
+
+    assert (kernels._N2_LO, kernels._N2_HI) == (frames.SOFT_NORM2_LO, frames.SOFT_NORM2_HI)
+    assert kernels._U_MAX ** 2 <= kernels._N2_HI < (kernels._U_MAX + 1) ** 2
 
 
 def test_the_glue_repeats_the_numbers_of_control_layout_and_safety():

@@ -32,7 +32,7 @@ print('vectors checked', len(g['vectors']), 'bad', bad)
 # allocation check on the hot path
 out = [0] * codec.SETPOINT6_NVALUES
 fr = bytearray(64)
-n = codec.pack_setpoint6(fr, 0, 7, [25000]*6, [1,-2,3,-4,5,-6], [0]*6, 3, 0)
+n = codec.pack_setpoint6(fr, 0, 7, [25000]*6, [1,-2,3,-4,5,-6], [0]*6, 3, 0, [16384,0,0,0,0,0], 100, 7)
 tl = bytearray(64); link=[25000]*6; pp=[20000]*6; w=[0]*3
 codec.unpack_setpoint6(fr, n, out); codec.pack_telemetry6(tl, 0, 123, 1, 1, 1, link, pp, pp, 3, w, w)
 gc.collect(); gc.disable()

@@ -18,7 +18,11 @@ def test_fd_64_byte_frame_counts_dynamic_and_fixed_stuff_bits():
 
 
 def test_fd_1khz_six_links_both_ways_is_within_40_percent():
-    assert bus_load(1000, fd=True, bitrate=1e6, data_bitrate=5e6, wrench=True)["load"] <= 0.40
+    # worst case: every set-point carries the soft direction (56 B, DLC 64) and every telemetry
+    # frame the wrench (59 B, DLC 64): 38.6 %
+    r = bus_load(1000, fd=True, bitrate=1e6, data_bitrate=5e6, wrench=True)
+    assert r["frames"][0]["frame"] == "SETPOINT6" and r["frames"][0]["frame_bytes"] == 64
+    assert r["load"] <= 0.40
 
 
 def test_classic_200hz_six_links_both_ways_is_within_50_percent():
@@ -49,7 +53,8 @@ def test_dump_lists_every_message_with_its_layout():
     msgs = json.loads(r.output)["messages"]
     assert r.exit_code == 0 and {m["name"] for m in msgs} >= {"SETPOINT6", "TELEMETRY6", "PALP_VERSION"}
     sp = next(m for m in msgs if m["name"] == "SETPOINT6")
-    assert sp["payload_bytes"] == 40 and [f["name"] for f in sp["fields"]][0] == "seq"
+    assert sp["payload_bytes"] == 56 and sp["min_bytes"] == 40 and [f["name"] for f in sp["fields"]][0] == "seq"
+    assert [f["name"] for f in sp["fields"] if f["extension"]] == ["soft_dir_q14", "k_soft_dn_m", "d_soft_cn_s_m"]
 
 
 @pytest.mark.parametrize("sub", ["budget", "dump"])

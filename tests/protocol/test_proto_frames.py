@@ -185,7 +185,7 @@ def test_empty_frame_is_rejected():
 
 
 def test_nonzero_bytes_past_the_payload_are_rejected():
-    data = bytes(F.encode_setpoint(_sp())[0].data)[:40] + b"\x00" * 7 + b"\x01"
+    data = bytes(F.encode_setpoint(_sp())[0].data)[:40] + b"\x00" * 23 + b"\x01"   # byte 63, past 56
     assert "not zero padding" in F.decode_frame(_msg(ids.rt_id(ids.MSG_SETPOINT6, 1), data)).reason
 
 

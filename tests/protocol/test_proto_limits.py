@@ -158,6 +158,11 @@ def _setpoint6(flags):
     return bytes(payload)
 
 
+def _rx(data):
+    """The board's 64-byte receive buffer holding a frame."""
+    return bytearray(data) + bytearray(64 - len(data))
+
+
 @pytest.mark.parametrize("flags", [4, 0x80, 0xFF])
 def test_a_setpoint_with_an_undefined_flag_bit_is_refused_by_the_host_decoder(flags):
     msg = can.Message(arbitration_id=ids.rt_id(ids.MSG_SETPOINT6, 1), data=_setpoint6(flags),
@@ -168,12 +173,12 @@ def test_a_setpoint_with_an_undefined_flag_bit_is_refused_by_the_host_decoder(fl
 @pytest.mark.parametrize("flags", [4, 0x80, 0xFF])
 def test_a_setpoint_with_an_undefined_flag_bit_is_refused_by_the_board(flags):
     sp = [0] * 64
-    assert kernels.rx_setpoint6(bytearray(_setpoint6(flags)), 48, sp) == -1 and sp == [0] * 64
+    assert kernels.rx_setpoint6(_rx(_setpoint6(flags)), 48, sp) == -1 and sp == [0] * 64
 
 
 @pytest.mark.parametrize("flags", [0, 1, 2, 3])
 def test_every_defined_flag_combination_is_taken_by_the_board(flags):
-    assert kernels.rx_setpoint6(bytearray(_setpoint6(flags)), 48, [0] * 64) >> 18 == flags
+    assert kernels.rx_setpoint6(_rx(_setpoint6(flags)), 48, [0] * 64) >> 18 == flags
 
 
 def test_the_host_encoder_refuses_an_undefined_flag_bit():

@@ -544,28 +544,29 @@ MAVLINK_MSG_ID_PALP_SETUP_SIGNING = 44108
 class MAVLink_setpoint6_message(MAVLink_message):
     """
     Real-time, host to board, CAN FD: the set-point for all six links.
-    Header-less payload in one frame (40 B, DLC 48). Only valid set-
-    points feed the watchdog.
+    Header-less payload in one frame: 56 B (DLC 64) with a soft
+    direction, zero-truncated to 40 B (DLC 48) without one. Only valid
+    set-points feed the watchdog.
     """
 
     id = MAVLINK_MSG_ID_SETPOINT6
     msgname = "SETPOINT6"
-    fieldnames = ["seq", "ref", "vel", "force_ff_mn", "mode", "flags"]
-    ordered_fieldnames = ["seq", "ref", "vel", "force_ff_mn", "mode", "flags"]
-    fieldtypes = ["uint16_t", "uint16_t", "int16_t", "int16_t", "uint8_t", "uint8_t"]
+    fieldnames = ["seq", "ref", "vel", "force_ff_mn", "mode", "flags", "soft_dir_q14", "k_soft_dn_m", "d_soft_cn_s_m"]
+    ordered_fieldnames = ["seq", "ref", "vel", "force_ff_mn", "mode", "flags", "soft_dir_q14", "k_soft_dn_m", "d_soft_cn_s_m"]
+    fieldtypes = ["uint16_t", "uint16_t", "int16_t", "int16_t", "uint8_t", "uint8_t", "int16_t", "uint16_t", "uint16_t"]
     fielddisplays_by_name: Dict[str, str] = {"flags": "bitmask"}
     fieldenums_by_name: Dict[str, str] = {"mode": "PALP_MODE", "flags": "PALP_SP_FLAG"}
     fieldunits_by_name: Dict[str, str] = {"vel": "mm/s"}
-    native_format = bytearray(b"<HHhhBB")
-    orders = [0, 1, 2, 3, 4, 5]
-    lengths = [1, 6, 6, 6, 1, 1]
-    array_lengths = [0, 6, 6, 6, 0, 0]
+    native_format = bytearray(b"<HHhhBBhHH")
+    orders = [0, 1, 2, 3, 4, 5, 6, 7, 8]
+    lengths = [1, 6, 6, 6, 1, 1, 6, 1, 1]
+    array_lengths = [0, 6, 6, 6, 0, 0, 6, 0, 0]
     crc_extra = 137
-    unpacker = struct.Struct("<H6H6h6hBB")
+    unpacker = struct.Struct("<H6H6h6hBB6hHH")
     instance_field = None
     instance_offset = -1
 
-    def __init__(self, seq: int, ref: Sequence[int], vel: Sequence[int], force_ff_mn: Sequence[int], mode: int, flags: int):
+    def __init__(self, seq: int, ref: Sequence[int], vel: Sequence[int], force_ff_mn: Sequence[int], mode: int, flags: int, soft_dir_q14: Sequence[int] = (0, 0, 0, 0, 0, 0), k_soft_dn_m: int = 0, d_soft_cn_s_m: int = 0):
         MAVLink_message.__init__(self, MAVLink_setpoint6_message.id, MAVLink_setpoint6_message.msgname)
         self._fieldnames = MAVLink_setpoint6_message.fieldnames
         self._instance_field = MAVLink_setpoint6_message.instance_field
@@ -576,9 +577,12 @@ class MAVLink_setpoint6_message(MAVLink_message):
         self.force_ff_mn = force_ff_mn
         self.mode = mode
         self.flags = flags
+        self.soft_dir_q14 = soft_dir_q14
+        self.k_soft_dn_m = k_soft_dn_m
+        self.d_soft_cn_s_m = d_soft_cn_s_m
 
     def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
-        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.seq, self.ref[0], self.ref[1], self.ref[2], self.ref[3], self.ref[4], self.ref[5], self.vel[0], self.vel[1], self.vel[2], self.vel[3], self.vel[4], self.vel[5], self.force_ff_mn[0], self.force_ff_mn[1], self.force_ff_mn[2], self.force_ff_mn[3], self.force_ff_mn[4], self.force_ff_mn[5], self.mode, self.flags), force_mavlink1=force_mavlink1)
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.seq, self.ref[0], self.ref[1], self.ref[2], self.ref[3], self.ref[4], self.ref[5], self.vel[0], self.vel[1], self.vel[2], self.vel[3], self.vel[4], self.vel[5], self.force_ff_mn[0], self.force_ff_mn[1], self.force_ff_mn[2], self.force_ff_mn[3], self.force_ff_mn[4], self.force_ff_mn[5], self.mode, self.flags, self.soft_dir_q14[0], self.soft_dir_q14[1], self.soft_dir_q14[2], self.soft_dir_q14[3], self.soft_dir_q14[4], self.soft_dir_q14[5], self.k_soft_dn_m, self.d_soft_cn_s_m), force_mavlink1=force_mavlink1)
 
 
 # Define name on the class for backwards compatibility (it is now msgname).
@@ -1650,11 +1654,12 @@ class MAVLink(object):
         m._header = MAVLink_header(msgId, incompat_flags, compat_flags, mlen, seq, srcSystem, srcComponent)
         return m
 
-    def setpoint6_encode(self, seq: int, ref: Sequence[int], vel: Sequence[int], force_ff_mn: Sequence[int], mode: int, flags: int) -> MAVLink_setpoint6_message:
+    def setpoint6_encode(self, seq: int, ref: Sequence[int], vel: Sequence[int], force_ff_mn: Sequence[int], mode: int, flags: int, soft_dir_q14: Sequence[int] = (0, 0, 0, 0, 0, 0), k_soft_dn_m: int = 0, d_soft_cn_s_m: int = 0) -> MAVLink_setpoint6_message:
         """
         Real-time, host to board, CAN FD: the set-point for all six links.
-        Header-less payload in one frame (40 B, DLC 48). Only valid
-        set-points feed the watchdog.
+        Header-less payload in one frame: 56 B (DLC 64) with a soft
+        direction, zero-truncated to 40 B (DLC 48) without one. Only
+        valid set-points feed the watchdog.
 
         seq                       : Set-point sequence number, +1 per frame, wraps at 65536. (type:uint16_t)
         ref                       : Per-link reference, its unit set by mode. POSITION/HOLD: link displacement l_ref, 0..50000 um (0.001 mm). FORCE: force set-point in offset binary, F = (ref - 32768) mN. (type:uint16_t)
@@ -1662,15 +1667,19 @@ class MAVLink(object):
         force_ff_mn               : Per-link force feed-forward in mN, positive pushes the leg longer (+-32.767 N). (type:int16_t)
         mode                      : Mode for all six links. (type:uint8_t, values:PALP_MODE)
         flags                     : Set-point flags. (type:uint8_t, values:PALP_SP_FLAG)
+        soft_dir_q14              : POSITION only: the soft direction u in link space, a unit vector in Q14 (16384 = 1.0). Along u the board's position servo has stiffness k_soft_dn_m and damping d_soft_cn_s_m and no integral action; across u it keeps its own gains. All zero (and truncated away): no soft direction, the servo as without this extension. Otherwise sum(u_i^2) must be within 1 % of 2^28, else the frame is rejected. HOLD, FORCE and IDLE ignore it. (type:int16_t)
+        k_soft_dn_m               : Link-space stiffness along soft_dir_q14 in 0.1 N/m (1E-4 N/mm = 1E-4 mN/um), 0..6.5535 N/mm. (type:uint16_t)
+        d_soft_cn_s_m             : Link-space damping along soft_dir_q14 in 0.01 N*s/m (1E-5 N*s/mm), 0..0.65535 N*s/mm. (type:uint16_t)
 
         """
-        return MAVLink_setpoint6_message(seq, ref, vel, force_ff_mn, mode, flags)
+        return MAVLink_setpoint6_message(seq, ref, vel, force_ff_mn, mode, flags, soft_dir_q14, k_soft_dn_m, d_soft_cn_s_m)
 
-    def setpoint6_send(self, seq: int, ref: Sequence[int], vel: Sequence[int], force_ff_mn: Sequence[int], mode: int, flags: int, force_mavlink1: bool = False) -> None:
+    def setpoint6_send(self, seq: int, ref: Sequence[int], vel: Sequence[int], force_ff_mn: Sequence[int], mode: int, flags: int, soft_dir_q14: Sequence[int] = (0, 0, 0, 0, 0, 0), k_soft_dn_m: int = 0, d_soft_cn_s_m: int = 0, force_mavlink1: bool = False) -> None:
         """
         Real-time, host to board, CAN FD: the set-point for all six links.
-        Header-less payload in one frame (40 B, DLC 48). Only valid
-        set-points feed the watchdog.
+        Header-less payload in one frame: 56 B (DLC 64) with a soft
+        direction, zero-truncated to 40 B (DLC 48) without one. Only
+        valid set-points feed the watchdog.
 
         seq                       : Set-point sequence number, +1 per frame, wraps at 65536. (type:uint16_t)
         ref                       : Per-link reference, its unit set by mode. POSITION/HOLD: link displacement l_ref, 0..50000 um (0.001 mm). FORCE: force set-point in offset binary, F = (ref - 32768) mN. (type:uint16_t)
@@ -1678,9 +1687,12 @@ class MAVLink(object):
         force_ff_mn               : Per-link force feed-forward in mN, positive pushes the leg longer (+-32.767 N). (type:int16_t)
         mode                      : Mode for all six links. (type:uint8_t, values:PALP_MODE)
         flags                     : Set-point flags. (type:uint8_t, values:PALP_SP_FLAG)
+        soft_dir_q14              : POSITION only: the soft direction u in link space, a unit vector in Q14 (16384 = 1.0). Along u the board's position servo has stiffness k_soft_dn_m and damping d_soft_cn_s_m and no integral action; across u it keeps its own gains. All zero (and truncated away): no soft direction, the servo as without this extension. Otherwise sum(u_i^2) must be within 1 % of 2^28, else the frame is rejected. HOLD, FORCE and IDLE ignore it. (type:int16_t)
+        k_soft_dn_m               : Link-space stiffness along soft_dir_q14 in 0.1 N/m (1E-4 N/mm = 1E-4 mN/um), 0..6.5535 N/mm. (type:uint16_t)
+        d_soft_cn_s_m             : Link-space damping along soft_dir_q14 in 0.01 N*s/m (1E-5 N*s/mm), 0..0.65535 N*s/mm. (type:uint16_t)
 
         """
-        self.send(self.setpoint6_encode(seq, ref, vel, force_ff_mn, mode, flags), force_mavlink1=force_mavlink1)
+        self.send(self.setpoint6_encode(seq, ref, vel, force_ff_mn, mode, flags, soft_dir_q14, k_soft_dn_m, d_soft_cn_s_m), force_mavlink1=force_mavlink1)
 
     def telemetry6_encode(self, t_us: int, seq: int, setpoint_seq: int, status: int, link_um: Sequence[int], p1: Sequence[int], p2: Sequence[int], mode: int, force_mn: Sequence[int] = (0, 0, 0), torque_dnmm: Sequence[int] = (0, 0, 0)) -> MAVLink_telemetry6_message:
         """
