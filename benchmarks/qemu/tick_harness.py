@@ -20,7 +20,10 @@
 # 3. parts (locked): each call the tick makes, timed alone with the tick's arguments (see
 #           run_parts); "glue" is the locked whole less the parts.
 #
-# The host prepends N_TICKS, HEAP_TICKS, SPLIT_TICKS and VALVE. Output: "R <key> <int>" lines,
+# SOFT = 1: each SETPOINT6 carries a soft direction (issue 16: the 56-byte frame, DLC 64, its
+# check, and the servo's soft branch); 0: none (the frame of 40 bytes or less, DLC 48).
+#
+# The host prepends N_TICKS, HEAP_TICKS, SPLIT_TICKS, VALVE and SOFT. Output: "R <key> <int>" lines,
 # "W <text>" for warnings, "PARTNAMES a,b,..." and a last line "DONE".
 
 import gc
@@ -42,6 +45,8 @@ if "N_TICKS" not in globals():  # run by hand: defaults
     HEAP_TICKS = 1100
     SPLIT_TICKS = 400
     VALVE = "servo"
+if "SOFT" not in globals():
+    SOFT = 0
 
 
 def R(key, value):
@@ -82,6 +87,13 @@ class Rig:
         self.frame = bytearray(64)
         self.ref = array("i", [self.board.ctl.pos_um[i] for i in range(6)])
         self.zero = array("i", [0] * 6)
+        # a unit vector in Q14 (all links), 0.1 N/mm and 0.001 N*s/mm along it; the links stay
+        # where they are, so that the loops downstream of the servo see what they see without it
+        # and the difference is the soft direction's own cost (its arithmetic has no branch
+        # that depends on the error but its clamps)
+        self.soft = array("i", [6689 if SOFT else 0] * 6)
+        self.k_soft = 1000 if SOFT else 0
+        self.d_soft = 100 if SOFT else 0
         self.seq = 0
         self.bad_sp = 0     # ticks whose SETPOINT6 was not applied
         self.bad_tlm = 0    # ticks that did not send exactly one TELEMETRY6 (heartbeats aside)
@@ -92,7 +104,8 @@ class Rig:
         f = self.frame
         for i in range(64):
             f[i] = 0
-        n = codec.pack_setpoint6(f, 0, self.seq, self.ref, self.zero, self.zero, MODE_POSITION, 0, self.zero, 0, 0)
+        n = codec.pack_setpoint6(f, 0, self.seq, self.ref, self.zero, self.zero, MODE_POSITION, 0, self.soft,
+                                 self.k_soft, self.d_soft)
         self.port.inject(self.sp_id, f, codec.fd_len(n))
         self.tx0 = self.port.tx_count
 
@@ -296,6 +309,7 @@ def which():
     b = Board(StubPort(StubPlant()), node=1)
     R("kernels_viper", b.k.NAME == "viper")                  # 1: the viper kernels ran
     R("ticker_native", b.t.__name__.endswith("_native"))     # 1: the native glue ran
+    R("soft", SOFT)
 
 
 def main():

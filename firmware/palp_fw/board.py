@@ -221,6 +221,8 @@ class Board:
                 self.ctl.fff_mn[i] = 0
                 st[L.C_SDIR + i] = 0      # and stiff: no soft direction from an earlier session
             st[L.C_SON] = 0
+            st[L.C_KS] = 0
+            st[L.C_DS] = 0
             self.req_mode = MODE_HOLD
         return 0
 

@@ -182,6 +182,7 @@ class Comms:
                 sp[L.B_SDIR + i] = 0      # classic CAN carries no soft direction
             sp[L.B_KS] = 0
             sp[L.B_DS] = 0
+            sp[L.B_SON] = 0
             # widen the 8-bit seq against the last one seen
             last = b.sp_seq if b.sp_staged else b.applied_seq
             seq16 = (last & 0xFF00) | seq8

@@ -19,6 +19,7 @@ from palp_fw.layout import (
     B_REF,
     B_SDIR,
     B_SEQ,
+    B_SON,
     B_VEL,
     C_A1,
     C_A2,
@@ -317,21 +318,12 @@ def _soft_split(c):
         fs = _E_F_MAX
     elif fs < -_E_F_MAX:
         fs = -_E_F_MAX
+    # (the servo clamps e - u_i p and ev - u_i pv as it clamps its own errors)
     for i in range(6):
         u = c[C_SDIR + i]
-        e = c[C_XREF + i] - ((u * p + 8192) >> 14)      # 16465 * 6e4 = 9.9e8
-        if e > _E_POS_MAX:
-            e = _E_POS_MAX
-        elif e < -_E_POS_MAX:
-            e = -_E_POS_MAX
-        c[C_XREF + i] = c[C_POS + i] + e
-        ev = c[C_XVFF + i] - ((u * pv + 512) >> 10)     # 16465 * 4e4 = 6.6e8; um/s
-        if ev > _E_VEL_MAX:
-            ev = _E_VEL_MAX
-        elif ev < -_E_VEL_MAX:
-            ev = -_E_VEL_MAX
-        c[C_XVFF + i] = c[C_VEL + i] + ev
-        c[C_XFFF + i] = c[C_FFF + i] + ((u * fs + 8192) >> 14)   # 16465 * 3e4 = 4.9e8
+        c[C_XREF + i] += c[C_POS + i] - ((u * p + 8192) >> 14)      # 16465 * 6e4 = 9.9e8
+        c[C_XVFF + i] += c[C_VEL + i] - ((u * pv + 512) >> 10)      # 16465 * 4e4 = 6.6e8; um/s
+        c[C_XFFF + i] = c[C_FFF + i] + ((u * fs + 8192) >> 14)      # 16465 * 3e4 = 4.9e8
 
 
 def _force_servo_valve(c):
@@ -444,15 +436,18 @@ def apply_sp(c, sp, force):
             c[C_REF + i] = r
             c[C_VFF + i] = sp[B_VEL + i]
             c[C_FFF + i] = sp[B_FF + i]
-    on = 0
-    for i in range(6):      # the soft direction (POSITION's; the decoder checked it)
-        u = sp[B_SDIR + i]
-        c[C_SDIR + i] = u
-        if u:
-            on = 1
-    c[C_SON] = on
-    c[C_KS] = sp[B_KS]
-    c[C_DS] = sp[B_DS]
+    if sp[B_SON]:           # the soft direction (POSITION's; the decoder checked it)
+        for i in range(6):
+            c[C_SDIR + i] = sp[B_SDIR + i]
+        c[C_KS] = sp[B_KS]
+        c[C_DS] = sp[B_DS]
+        c[C_SON] = 1
+    elif c[C_SON]:          # none now: the servo is stiff again
+        for i in range(6):
+            c[C_SDIR + i] = 0
+        c[C_KS] = 0
+        c[C_DS] = 0
+        c[C_SON] = 0
     return clamped
 
 
@@ -601,19 +596,25 @@ def rx_setpoint6(rx, n, sp):
     mode = rx[38]
     if mode > 3 or rx[39] > 3:      # a PALP_MODE; flags only PALP_SP_FLAG's CLAMPED | RESYNC
         return -1
-    n2 = 0
-    for i in range(6):
-        k = 40 + 2 * i
-        v = rx[k] | (rx[k + 1] << 8)
-        if v & 0x8000:
-            v -= 0x10000
-        if v > _U_MAX or v < -_U_MAX:
+    soft = 0
+    for k in range(40, 52):         # the soft direction: all zero (none; its gains are then
+        if rx[k]:                   # ignored), or checked
+            soft = 1
+            break
+    if soft:
+        n2 = 0
+        for i in range(6):
+            k = 40 + 2 * i
+            v = rx[k] | (rx[k + 1] << 8)
+            if v & 0x8000:
+                v -= 0x10000
+            if v > _U_MAX or v < -_U_MAX:
+                return -1
+            n2 += v * v             # < 2**28 * 1.01 + 16465**2 < 2**30: it stops above _N2_HI
+            if n2 > _N2_HI:
+                return -1
+        if n2 < _N2_LO:
             return -1
-        n2 += v * v                 # < 2**28 * 1.01 + 16465**2 < 2**30: it stops above _N2_HI
-        if n2 > _N2_HI:
-            return -1
-    if n2 != 0 and n2 < _N2_LO:
-        return -1
     force = mode == _FORCE
     for i in range(6):
         k = 2 + 2 * i
@@ -637,6 +638,7 @@ def rx_setpoint6(rx, n, sp):
         sp[B_SDIR + i] = v
     sp[B_KS] = rx[52] | (rx[53] << 8)
     sp[B_DS] = rx[54] | (rx[55] << 8)
+    sp[B_SON] = soft
     sp[B_SEQ] = rx[0] | (rx[1] << 8)
     sp[B_MODE] = mode
     sp[B_FLAGS] = rx[39]

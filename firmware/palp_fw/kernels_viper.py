@@ -102,6 +102,7 @@ B_FLAGS = const(20)
 B_SDIR = const(21)
 B_KS = const(27)
 B_DS = const(28)
+B_SON = const(29)
 
 _F_WATCHDOG = const(1)
 _F_PRESSURE = const(2)
@@ -292,18 +293,8 @@ def run(c: ptr32, mode: int):
                 fs = -_E_F_MAX
             for i in range(6):
                 u = c[C_SDIR + i]
-                e = c[C_XREF + i] - ((u * p + 8192) >> 14)
-                if e > _E_POS_MAX:
-                    e = _E_POS_MAX
-                elif e < -_E_POS_MAX:
-                    e = -_E_POS_MAX
-                c[C_XREF + i] = c[C_POS + i] + e
-                ev = c[C_XVFF + i] - ((u * pv + 512) >> 10)
-                if ev > _E_VEL_MAX:
-                    ev = _E_VEL_MAX
-                elif ev < -_E_VEL_MAX:
-                    ev = -_E_VEL_MAX
-                c[C_XVFF + i] = c[C_VEL + i] + ev
+                c[C_XREF + i] += c[C_POS + i] - ((u * p + 8192) >> 14)
+                c[C_XVFF + i] += c[C_VEL + i] - ((u * pv + 512) >> 10)
                 c[C_XFFF + i] = c[C_FFF + i] + ((u * fs + 8192) >> 14)
             ref = C_XREF
             vo = C_XVFF
@@ -414,15 +405,18 @@ def apply_sp(c: ptr32, sp: ptr32, force: int) -> int:
             c[C_REF + i] = r
             c[C_VFF + i] = sp[B_VEL + i]
             c[C_FFF + i] = sp[B_FF + i]
-    on = 0
-    for i in range(6):
-        u = sp[B_SDIR + i]
-        c[C_SDIR + i] = u
-        if u:
-            on = 1
-    c[C_SON] = on
-    c[C_KS] = sp[B_KS]
-    c[C_DS] = sp[B_DS]
+    if sp[B_SON]:
+        for i in range(6):
+            c[C_SDIR + i] = sp[B_SDIR + i]
+        c[C_KS] = sp[B_KS]
+        c[C_DS] = sp[B_DS]
+        c[C_SON] = 1
+    elif c[C_SON]:
+        for i in range(6):
+            c[C_SDIR + i] = 0
+        c[C_KS] = 0
+        c[C_DS] = 0
+        c[C_SON] = 0
     return clamped
 
 
@@ -593,19 +587,22 @@ def rx_setpoint6(rx: ptr8, n: int, sp: ptr32) -> int:
     mode = rx[38]
     if mode > 3 or rx[39] > 3:      # a PALP_MODE; flags only PALP_SP_FLAG's CLAMPED | RESYNC
         return -1
-    n2 = 0                          # the soft direction: zero or a unit vector (kernels.py)
-    for i in range(6):
-        k = 40 + 2 * i
-        v = rx[k] | (rx[k + 1] << 8)
-        if v & 0x8000:
-            v -= 0x10000
-        if v > _U_MAX or v < -_U_MAX:
+    w = ptr32(rx)                   # the soft direction, bytes 40..51: zero, or a unit vector
+    soft = 1 if (w[10] | w[11] | w[12]) else 0
+    h = ptr16(rx)                   # its int16 at halfwords 20..25 (little-endian, as the bus)
+    if soft:
+        n2 = 0
+        for i in range(6):
+            v = h[20 + i]
+            if v & 0x8000:
+                v -= 0x10000
+            if v > _U_MAX or v < -_U_MAX:
+                return -1
+            n2 += v * v
+            if n2 > _N2_HI:
+                return -1
+        if n2 < _N2_LO:
             return -1
-        n2 += v * v
-        if n2 > _N2_HI:
-            return -1
-    if n2 != 0 and n2 < _N2_LO:
-        return -1
     off = _FORCE_OFFSET if mode == 2 else 0
     for i in range(6):
         k = 2 + 2 * i
@@ -620,13 +617,22 @@ def rx_setpoint6(rx: ptr8, n: int, sp: ptr32) -> int:
         if v & 0x8000:
             v -= 0x10000
         sp[B_FF + i] = v
-        k = 40 + 2 * i
-        v = rx[k] | (rx[k + 1] << 8)
-        if v & 0x8000:
-            v -= 0x10000
-        sp[B_SDIR + i] = v
+    if soft:
+        for i in range(6):
+            v = h[20 + i]
+            if v & 0x8000:
+                v -= 0x10000
+            sp[B_SDIR + i] = v
+    else:
+        sp[B_SDIR] = 0
+        sp[B_SDIR + 1] = 0
+        sp[B_SDIR + 2] = 0
+        sp[B_SDIR + 3] = 0
+        sp[B_SDIR + 4] = 0
+        sp[B_SDIR + 5] = 0
     sp[B_KS] = rx[52] | (rx[53] << 8)
     sp[B_DS] = rx[54] | (rx[55] << 8)
+    sp[B_SON] = soft
     sp[B_SEQ] = rx[0] | (rx[1] << 8)
     sp[B_MODE] = mode
     sp[B_FLAGS] = rx[39]

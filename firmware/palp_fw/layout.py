@@ -107,7 +107,8 @@ B_FLAGS = const(20)
 B_SDIR = const(21)     # 6: soft direction, Q14, checked by the decoder (a unit vector or all zero)
 B_KS = const(27)       # 0.1 N/m
 B_DS = const(28)       # 0.01 N*s/m
-B_N = const(29)
+B_SON = const(29)      # 1: the frame had a soft direction (else the four above are zero)
+B_N = const(30)
 
 # ---- the board's states and the parts of the tick (PALP_FAULT_INTERNAL's value is
 # step << 8 | exception kind; safety.INTERNAL_STEP_NAMES names them); board.py re-exports them

@@ -359,12 +359,14 @@ def parse_results(stdout: str) -> dict:
 
 
 def run_tick_harness(elf: Path, machine: str, n_ticks: int = 400, heap_ticks: int = 1100,
-                     split_ticks: int = 400, valve: str = "servo", timeout: float = 900.0) -> dict:
+                     split_ticks: int = 400, valve: str = "servo", soft: bool = False,
+                     timeout: float = 900.0) -> dict:
     """benchmarks/qemu/tick_harness.py on one qemu build; returns parse_results() plus
-    "stderr" (a traceback, if any) and "banner"."""
+    "stderr" (a traceback, if any) and "banner". `soft`: every set-point carries a soft
+    direction (the harness's SOFT)."""
     harness = (QEMU_DATA / "tick_harness.py").read_text()
     head = (f"N_TICKS = {int(n_ticks)}\nHEAP_TICKS = {int(heap_ticks)}\nSPLIT_TICKS = {int(split_ticks)}\n"
-            f"VALVE = {valve!r}\n")
+            f"VALVE = {valve!r}\nSOFT = {1 if soft else 0}\n")
     with RawRepl(elf, machine) as repl:
         out, err = repl.exec(head + harness, timeout=timeout)
         res = parse_results(out)

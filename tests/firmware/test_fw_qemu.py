@@ -6,7 +6,9 @@ time) over the raw REPL.
 - the tick gates: instructions for one tick with one SETPOINT6 received and decoded from a CAN
   frame and one TELEMETRY6 encoded and sent, heap locked, stay under TICK_INSTRUCTION_CEILING (a
   regression gate just above the figure measured when it was set), and heap unlocked, as the
-  stm32 port runs it, within issue 13's budget TARGET;
+  stm32 port runs it, within issue 13's budget TARGET; the same tick with a soft direction
+  (issue 16: the 56-byte SETPOINT6, its check, the servo's soft branch) within
+  SOFT_TICK_CEILING, heap locked, allocating nothing;
 - 0 bytes allocated per tick under micropython.heap_lock(), the CAN path included;
 - the heap-locked count repeats between runs (to the 1 us clock's phase: tens of instructions);
 - selftest.py passes on the Cortex-M4F build;
@@ -37,6 +39,10 @@ pytestmark = pytest.mark.micropython
 TICK_INSTRUCTION_CEILING = 56_000
 # issue 13's budget (0.54 ms on an F405 at CPI 1.5): met; its next step: missed
 TARGET = 60_000
+# Issue 16's soft direction, heap locked: set on 2026-12-15 at issue 13's budget, over the
+# measured 55,693 (MPS2_AN386) and 55,690 (MPS2_AN500) with the plain tick at 51,980 / 51,970
+# (docs/results/firmware-tick.md): the soft direction costs about 3,700 instructions (x1.07).
+SOFT_TICK_CEILING = 60_000
 NEXT_STEP = 35_000
 
 BOARDS = list(mt.QEMU_BOARDS)
@@ -128,6 +134,35 @@ def test_unlocked_tick_instructions_stay_within_the_issue_13_budget(measured, bo
             f"issue 13 budget {TARGET:,} ({instr / TARGET:.2f}x), next step {NEXT_STEP:,}: {nxt}")
     print(line)
     assert instr <= TARGET, line
+
+
+@pytest.fixture(scope="module")
+def measured_soft(firmware_elf):
+    cache = {}
+
+    def get(board: str) -> dict:
+        if board not in cache:
+            cache[board] = _harness(firmware_elf, board, n_ticks=TICKS, heap_ticks=TICKS, split_ticks=0, soft=True)
+        return cache[board]
+
+    return get
+
+
+@pytest.mark.parametrize("board", BOARDS)
+def test_the_tick_with_a_soft_direction_stays_within_its_ceiling_and_allocates_nothing(measured, measured_soft,
+                                                                                      board):
+    r = measured_soft(board)
+    plain = measured(board)["locked_instr"]
+    instr = r["locked_instr"]
+    line = (f"{board}: {instr:,} instructions per tick with a soft direction, heap locked "
+            f"({instr / plain:.3f}x the tick without one, {plain:,}); ceiling {SOFT_TICK_CEILING:,}")
+    print(line)
+    assert r["soft"] == 1 and r["kernels_viper"] and r["ticker_native"], f"{board}: not the soft viper tick"
+    bad = {k: r[k] for k in ("unlocked_bad_setpoint", "unlocked_bad_telemetry", "locked_bad_setpoint",
+                             "locked_bad_telemetry", "unlocked_latched", "locked_latched") if r[k]}
+    assert not bad, f"{board}: {bad}"
+    assert (r["heap_alloc_bytes"], r["heap_memory_errors"]) == (0, 0), f"{board}: {r['heap_alloc_bytes']} bytes"
+    assert instr <= SOFT_TICK_CEILING, line
 
 
 @pytest.mark.parametrize("board", BOARDS)

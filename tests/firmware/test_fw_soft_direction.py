@@ -213,9 +213,10 @@ def test_a_frame_of_todays_length_has_no_soft_direction():
     rx, _ = _frame(_sp(DIAG, k=1.0))
     rx[:48] = old[:48]
     sp = array("i", [7] * L.B_N)
-    assert kernels.rx_setpoint6(rx, 48, sp) >= 0 and list(sp[L.B_SDIR:L.B_N]) == [0] * 8
+    assert kernels.rx_setpoint6(rx, 48, sp) >= 0 and list(sp[L.B_SDIR:L.B_SON + 1]) == [0] * 9
     c = _ctl()
     c.st[L.C_SON] = 1
+    c.st[L.C_SDIR] = Q
     kernels.apply_sp(c.st, sp, 0)
     assert c.st[L.C_SON] == 0 and list(c.soft_dir) == [0] * 6
 
@@ -303,4 +304,4 @@ def test_a_classic_set_point_carries_no_soft_direction():
         for k in range(n):
             b.comms.rx[k] = buf[k]
         b.comms._rx_setpoint_link(n)
-    assert b.sp_staged and list(sp[L.B_SDIR:L.B_N]) == [0] * 8
+    assert b.sp_staged and list(sp[L.B_SDIR:L.B_SON + 1]) == [0] * 9
