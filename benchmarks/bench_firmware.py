@@ -4,6 +4,7 @@
 
 Figures (dict from run()):
   cpython_us_per_tick        Board.tick() alone, stub port, POSITION mode, FD telemetry every tick
+  cpython_soft_us_per_tick   the same with a soft direction in every set-point (issue 16)
   cpython_sim_us_per_tick    one lockstep step on the sim port: tick + palp_sim plant.step + CAN
   sim_realtime_factor        simulated seconds per wall second for that closed loop
   micropython_us_per_tick    Board.tick() under the npm WebAssembly MicroPython (selftest.py's figure)
@@ -24,7 +25,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "firmware"))
 
 
-def _cpython_tick(n: int) -> float:
+def _cpython_tick(n: int, soft: bool = False) -> float:
+    from palp_fw import layout as L
     from palp_fw.board import Board
     from palp_fw.control import MODE_POSITION
     from palp_fw.stub import StubPlant, StubPort
@@ -36,6 +38,9 @@ def _cpython_tick(n: int) -> float:
     for k in range(n):
         for i in range(6):
             board.sp_ref[i] = 25000
+            board.sp_soft[i] = 6689 if soft else 0     # (1, ..., 1) / sqrt(6) in Q14
+        board.sp[L.B_KS] = 1000 if soft else 0          # 0.1 N/mm along it
+        board.sp[L.B_SON] = 1 if soft else 0
         board.stage_setpoint((k + 1) & 0xFFFF, MODE_POSITION, 0)
         t0 = time.perf_counter_ns()
         board.tick()
@@ -86,7 +91,8 @@ def _micropython() -> tuple[float | None, int | None]:
 
 def run(quick: bool) -> dict:
     n = 2000 if quick else 20000
-    out = {"cpython_us_per_tick": round(_cpython_tick(n), 2)}
+    out = {"cpython_us_per_tick": round(_cpython_tick(n), 2),
+           "cpython_soft_us_per_tick": round(_cpython_tick(n, soft=True), 2)}
     us, rtf = _cpython_sim(n // 2)
     out["cpython_sim_us_per_tick"] = round(us, 2)
     out["sim_realtime_factor"] = round(rtf, 2)

@@ -14,6 +14,9 @@ benchmarks/qemu/tick_harness.py over the raw REPL and reports, per CPU build:
   instructions_per_tick_heap_locked
                              the same tick under micropython.heap_lock(): bytecode frames on the C
                              stack instead of the heap
+  soft_heap_locked           the same locked tick with a soft direction in every SETPOINT6 (issue
+                             16: the 56-byte frame, its check and the servo's soft branch), and
+                             soft_ratio, that over the tick without one
   parts                      the locked tick split by part (control, setpoint apply, comms/codec,
                              safety, HAL, and the glue between them): each call the tick makes
                              timed alone with the tick's arguments, the glue the rest
@@ -59,9 +62,12 @@ def _board_figures(tc: mt.Toolchain, board: str, quick: bool) -> dict:
     n = 200 if quick else 1000
     t0 = time.perf_counter()
     r = mt.run_tick_harness(elf, info["machine"], n_ticks=n, heap_ticks=n, split_ticks=n)
-    run_s = time.perf_counter() - t0
     if not r["done"]:
         raise RuntimeError(f"{board}: the tick harness did not finish: {r['stderr'].strip()[-800:]}")
+    rs = mt.run_tick_harness(elf, info["machine"], n_ticks=n, heap_ticks=n, split_ticks=0, soft=True)
+    run_s = time.perf_counter() - t0
+    if not rs["done"]:
+        raise RuntimeError(f"{board}: the soft tick harness did not finish: {rs['stderr'].strip()[-800:]}")
     instr = r["unlocked_instr"]
     locked = r["locked_instr"]
     out = {
@@ -73,6 +79,10 @@ def _board_figures(tc: mt.Toolchain, board: str, quick: bool) -> dict:
         "instructions_per_tick_median": r["unlocked_median_us"] * 1000,
         "instructions_per_tick_heap_locked": locked,
         "heap_frame_cost": instr - locked,
+        "soft_heap_locked": rs["locked_instr"],
+        "soft_unlocked": rs["unlocked_instr"],
+        "soft_ratio": round(rs["locked_instr"] / locked, 3),
+        "soft_alloc_bytes_total": rs["heap_alloc_bytes"],
         "parts": {p: r[f"part_{p}_instr"] for p in ("control", "setpoint", "comms", "safety", "hal", "glue")},
         "parts_sum": r["split_sum_instr"],
         "alloc_bytes_per_tick": r["heap_alloc_bytes"] / max(1, r["heap_ticks"]),
@@ -80,9 +90,9 @@ def _board_figures(tc: mt.Toolchain, board: str, quick: bool) -> dict:
         "memory_errors": r["heap_memory_errors"] + r.get("split_memory_errors", 0),
         "heap_free_bytes": r["heap_free_bytes"],
         "ticks": n,
-        "bad_ticks": r["unlocked_bad_setpoint"] + r["unlocked_bad_telemetry"] + r["locked_bad_setpoint"]
-        + r["locked_bad_telemetry"],
-        "fault_latched": r["unlocked_latched"] | r["locked_latched"],
+        "bad_ticks": sum(x[k] for x in (r, rs) for k in ("unlocked_bad_setpoint", "unlocked_bad_telemetry",
+                                                          "locked_bad_setpoint", "locked_bad_telemetry")),
+        "fault_latched": r["unlocked_latched"] | r["locked_latched"] | rs["unlocked_latched"] | rs["locked_latched"],
         "ratio_to_target": round(instr / TARGET_INSTR, 2),
         "meets_target": instr <= TARGET_INSTR,
         "build_s": round(build_s, 1),
@@ -129,6 +139,8 @@ def format_figures(f: dict) -> str:
             f"{f['target_instructions'] // 1000}k target: {verdict} it",
             f"  heap locked             {d['instructions_per_tick_heap_locked']:>9,}   (frames from the heap "
             f"cost {d['heap_frame_cost']:,} when unlocked)",
+            f"  soft direction, locked  {d['soft_heap_locked']:>9,}   ({d['soft_ratio']:.3f}x the tick without "
+            f"one; unlocked {d['soft_unlocked']:,}, {d['soft_alloc_bytes_total']} bytes allocated)",
             "  by part (heap locked; each part timed alone, the glue the rest):",
         ]
         for p, v in d["parts"].items():

@@ -40,7 +40,7 @@ TICK_INSTRUCTION_CEILING = 56_000
 # issue 13's budget (0.54 ms on an F405 at CPI 1.5): met; its next step: missed
 TARGET = 60_000
 # Issue 16's soft direction, heap locked: set on 2026-12-15 at issue 13's budget, over the
-# measured 55,693 (MPS2_AN386) and 55,690 (MPS2_AN500) with the plain tick at 51,980 / 51,970
+# measured 55,690 (MPS2_AN386) and 55,664 (MPS2_AN500) with the plain tick at 51,985 / 51,961
 # (docs/results/firmware-tick.md): the soft direction costs about 3,700 instructions (x1.07).
 SOFT_TICK_CEILING = 60_000
 NEXT_STEP = 35_000

@@ -57,7 +57,7 @@ def test_a_bus_budget_over_100_percent_fails_with_readable_columns():
     rows = [line for line in r.stdout.splitlines() if line.startswith(("SETPOINT6", "TELEMETRY6"))]
     # eight columns, each separated from the next (the frame name holds one space: "+wrench")
     assert rows and all(len(re.split(r"\s{2,}", line.strip())) == 8 for line in rows), r.stdout
-    assert "35,360,000" not in r.stdout and "3.54e+07" in r.stdout
+    assert "38,560,000" not in r.stdout and "3.86e+07" in r.stdout
 
 
 def test_recover_of_a_file_that_is_not_mcap_fails(tmp_path):
