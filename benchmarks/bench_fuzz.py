@@ -7,7 +7,8 @@ header says what it sends); this script runs it at scale and prints its counts.
 --quick runs 100,000 and 10,000. --mp-frames 0 skips MicroPython. The counts that must be 0:
   escaped      exceptions out of Board.tick
   caught       exceptions the tick's guard caught (a decoder that raised instead of refusing)
-  violations   a valve command outside 0..4095, or an applied reference outside the soft limits
+  violations   a valve command outside 0..4095, an applied reference outside the soft limits, or
+               a soft direction in force that is neither zero nor a unit vector (issue 16)
   hangs        ticks slower than 200 ms (CPython) / 2 s (MicroPython); a tick that never returns
                is caught by the subprocess timeout (MicroPython) or shows as a run that never ends
 The same seed gives the same frames under both interpreters (the fuzzer has its own PRNG), so

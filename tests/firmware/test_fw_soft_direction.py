@@ -305,3 +305,72 @@ def test_a_classic_set_point_carries_no_soft_direction():
             b.comms.rx[k] = buf[k]
         b.comms._rx_setpoint_link(n)
     assert b.sp_staged and list(sp[L.B_SDIR:L.B_SON + 1]) == [0] * 9
+
+
+# ----------------------------------------------------------------------------- closed loop
+
+
+def _push_along(rig, u, k_raw, d_raw, push_mn=300, before=500, after=1500):
+    """Armed at rest on palp_sim, references where the links are, a soft direction u (none when
+    k_raw is 0); after `before` ticks a force feed-forward of push_mn along u (an operator's
+    push, in link space). Returns the links' displacement (um) per tick and the board's force
+    references (mN) at the end of each phase."""
+    from palp_fw.control import MODE_POSITION as POS
+
+    b = rig.board
+    assert b.arm() == 0
+    start = rig.links_um()
+    q = _q14(u) if k_raw else [0] * 6
+    un = np.asarray(u, float) / np.linalg.norm(u)
+    trace, fref = [], []
+    for t in range(before + after):
+        ff = np.round(push_mn * un) if t >= before else np.zeros(6)
+        rig.seq += 1
+        for i in range(6):
+            b.sp_ref[i] = int(start[i])
+            b.sp_vel[i] = 0
+            b.sp_ff[i] = int(ff[i])
+            b.sp_soft[i] = q[i]
+        b.sp[L.B_KS] = k_raw
+        b.sp[L.B_DS] = d_raw
+        b.sp[L.B_SON] = 1 if k_raw else 0
+        b.stage_setpoint(rig.seq & 0xFFFF, POS, 0)
+        rig.step()
+        trace.append(rig.links_um() - start)
+        if t in (before - 1, before + after - 1):
+            fref.append(np.array(list(b.ctl.fref_mn), float))
+    assert not b.safety.latched, b.safety.latched
+    return np.array(trace), fref, ff
+
+
+@pytest.fixture(params=["servo", "regulator"])
+def sim_rig(request, virtual_channel):
+    from fw_closedloop import Rig
+
+    r = Rig(request.param, virtual_channel, nominal=True)
+    yield r
+    r.close()
+
+
+def test_on_the_plant_a_push_along_u_meets_k_soft_and_settles(sim_rig):
+    # 0.3 N along u = (1, ..., 1)/sqrt(6) against 0.1 N/mm: 3 mm along u in link space, no
+    # sustained oscillation, little across u. The board renders k_soft exactly at the links
+    # (its force references change by the push less k_soft times its own displacement along
+    # u); the plant adds its own stiffness along u (the force its pose needs changes by some
+    # 10-30 mN over 3 mm), so the displacement is not exactly 3 mm (measured 3.13 mm, servo
+    # valve, and 3.14 mm, regulator).
+    tr, fref, ff = _push_along(sim_rig, DIAG, k_raw=1000, d_raw=200)
+    p = tr @ DIAG
+    moved = p[-300:].mean() - p[400:500].mean()
+    assert moved == pytest.approx(3000, rel=0.15)
+    assert p[-300:].std() < 20
+    across = tr - np.outer(p, DIAG)
+    assert np.abs(across[-300:] - across[400:500].mean(axis=0)).max() < 60
+    law = (fref[1] - fref[0]) @ DIAG - (ff @ DIAG - 0.1 * moved)     # mN the law did not account for
+    assert abs(law) < 10                                             # measured 0.4 / -2.3 mN
+
+
+def test_on_the_plant_the_same_push_without_a_soft_direction_barely_moves_it(sim_rig):
+    tr, _, _ = _push_along(sim_rig, DIAG, k_raw=0, d_raw=0)
+    p = tr @ DIAG
+    assert abs(p[-300:].mean() - p[400:500].mean()) < 300      # stiff: kp and the integrator
