@@ -3,8 +3,11 @@
 API:
     frame_bits(n_bytes, fd) -> (nominal_bits, data_bits)   worst case for one 29-bit-id frame
     frame_time_us(n_bytes, fd, bitrate, data_bitrate) -> float
-    bus_load(rate_hz, fd, bitrate=1e6, data_bitrate=5e6, links=6, wrench=True, heartbeat_hz=1.0) -> dict
+    bus_load(rate_hz, fd, bitrate=1e6, data_bitrate=5e6, links=6, wrench=True, heartbeat_hz=1.0,
+             soft=True) -> dict
         {"load": fraction of bus time, "load_pct", "frames": [per-frame rows], ...}
+        soft: every SETPOINT6 carries a soft direction (56 B, DLC 64; False: 40 B, DLC 48). At
+        1 kHz on CAN FD 1/5 Mbit/s with the wrench: 38.6 % (35.4 % without).
 
 Frame lengths (worst case: every stuffable bit sequence stuffs, payloads not truncated):
   classic, extended id (Davis et al., "CAN schedulability analysis: refuted, revisited and
@@ -56,7 +59,7 @@ def _ctrl_frames(packet_len: int, fd: bool) -> list[int]:
 
 
 def bus_load(rate_hz: float, fd: bool, bitrate: float = 1e6, data_bitrate: float = 5e6, links: int = 6,
-             wrench: bool = True, heartbeat_hz: float = 1.0) -> dict:
+             wrench: bool = True, heartbeat_hz: float = 1.0, soft: bool = True) -> dict:
     """Worst-case share of bus time for set-points and telemetry at rate_hz, plus heartbeat."""
     if not rate_hz > 0:
         raise ValueError(f"rate must be positive, got {rate_hz!r} Hz")
@@ -78,7 +81,8 @@ def bus_load(rate_hz: float, fd: bool, bitrate: float = 1e6, data_bitrate: float
                      "per_s": per_s, "load_pct": round(100 * t * per_s / 1e6, 3)})
 
     if fd:
-        add("SETPOINT6", "host->board", L[ids.MSG_SETPOINT6], rate_hz)
+        add("SETPOINT6" + (" +soft" if soft else ""), "host->board",
+            L[ids.MSG_SETPOINT6] if soft else MSG_MIN_LEN[ids.MSG_SETPOINT6], rate_hz)
         add("TELEMETRY6" + (" +wrench" if wrench else ""), "board->host",
             L[ids.MSG_TELEMETRY6] if wrench else MSG_MIN_LEN[ids.MSG_TELEMETRY6], rate_hz)
     else:
@@ -96,7 +100,7 @@ def bus_load(rate_hz: float, fd: bool, bitrate: float = 1e6, data_bitrate: float
     load = busy_us / 1e6
     return {
         "rate_hz": rate_hz, "fd": fd, "bitrate": bitrate, "data_bitrate": data_bitrate, "links": links,
-        "wrench": wrench, "heartbeat_hz": heartbeat_hz, "frames": rows,
+        "wrench": wrench, "soft": soft, "heartbeat_hz": heartbeat_hz, "frames": rows,
         "busy_us_per_s": round(busy_us, 1), "load": load, "load_pct": round(100 * load, 2),
     }
 

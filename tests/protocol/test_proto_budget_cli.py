@@ -21,8 +21,14 @@ def test_fd_1khz_six_links_both_ways_is_within_40_percent():
     # worst case: every set-point carries the soft direction (56 B, DLC 64) and every telemetry
     # frame the wrench (59 B, DLC 64): 38.6 %
     r = bus_load(1000, fd=True, bitrate=1e6, data_bitrate=5e6, wrench=True)
-    assert r["frames"][0]["frame"] == "SETPOINT6" and r["frames"][0]["frame_bytes"] == 64
-    assert r["load"] <= 0.40
+    assert r["frames"][0]["frame"] == "SETPOINT6 +soft" and r["frames"][0]["frame_bytes"] == 64
+    assert r["load"] <= 0.40 and r["load_pct"] == 38.58
+
+
+def test_without_a_soft_direction_the_setpoint_is_a_48_byte_frame():
+    r = bus_load(1000, fd=True, bitrate=1e6, data_bitrate=5e6, wrench=True, soft=False)
+    assert r["frames"][0]["frame"] == "SETPOINT6" and r["frames"][0]["frame_bytes"] == 48
+    assert r["load_pct"] == 35.38
 
 
 def test_classic_200hz_six_links_both_ways_is_within_50_percent():
