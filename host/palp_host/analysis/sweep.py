@@ -82,7 +82,10 @@ TRUTH_METRICS = {
 }
 PUSH_N = 0.2
 # The results table's own columns, beside one per swept key and one per metric.
-TABLE_COLUMNS = ("key", "index", "status", "reason", "wall_s", "log_path", "log_paths", "worker", "finished_at")
+TABLE_COLUMNS = ("key", "index", "status", "reason", "wall_s", "cpu_s", "log_path", "log_paths", "worker",
+                 "finished_at")
+# One line per ``run_sweep`` call into a results folder: when, how long, on what, from which commit.
+INVOCATIONS = "invocations.jsonl"
 
 
 # --------------------------------------------------------------------------- the spec
@@ -527,10 +530,22 @@ def _experiment_hooks(overrides: dict, deadline: float, timeout_s: float):
             runner.run_session = original
 
 
+def cpu_seconds() -> float:
+    """User + system CPU time of this process and of its children waited for (a session's log
+    writer process among them), s. Where ``resource`` is missing (Windows): this process only."""
+    try:
+        import resource
+    except ImportError:
+        return time.process_time()
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def run_point(task: dict, out_dir: str, ship_logs: bool = False) -> dict:
     """Run one point of a sweep and return its row. Never raises for the run's own failure: a
     failed session, a bad value or a timeout is a row with its status and reason."""
     t0 = time.perf_counter()
+    c0 = cpu_seconds()
     deadline = t0 + task["timeout_s"]
     out = Path(out_dir)
     key = task["key"]
@@ -569,6 +584,7 @@ def run_point(task: dict, out_dir: str, ship_logs: bool = False) -> dict:
         gc.unfreeze()
         gc.collect()
     row["wall_s"] = round(time.perf_counter() - t0, 3)
+    row["cpu_s"] = round(cpu_seconds() - c0, 3)
     row["finished_at"] = time.time()
     if scratch is not None:
         row["files"] = {str(p.relative_to(scratch)): p.read_bytes() for p in sorted(scratch.rglob("*")) if p.is_file()}
@@ -718,6 +734,7 @@ def table_bytes(plan: Plan, rows: dict[str, dict]) -> bytes:
         cols["status"].append(r["status"])
         cols["reason"].append(r.get("reason", ""))
         cols["wall_s"].append(float(r.get("wall_s", math.nan)))
+        cols["cpu_s"].append(float(r.get("cpu_s", math.nan)))
         cols["log_path"].append(r["log_paths"][0] if r.get("log_paths") else None)
         cols["log_paths"].append(list(r.get("log_paths", [])))
         cols["worker"].append(r.get("worker"))
@@ -793,20 +810,25 @@ def _warm_worker() -> None:
 def _failure_row(task: dict, reason: str) -> dict:
     return {"key": task["key"], "index": task["index"], "params": task["params"], "status": "failed",
             "reason": reason, "metrics": {m: None for m in task["metrics"]}, "log_paths": [],
-            "worker": None, "wall_s": math.nan, "finished_at": time.time()}
+            "worker": None, "wall_s": math.nan, "cpu_s": math.nan, "finished_at": time.time()}
 
 
 def run_sweep(plan: Plan, out: str | Path, *, scheduler: str | None = None, workers: int | None = None,
               serial: bool = False, retry_failed: bool = False, ship_logs: bool = False, progress: bool = True,
               dashboard: bool = False, client=None, on_row: Callable[[dict], None] | None = None,
-              notify: Callable[[str], None] | None = None) -> SweepReport:
+              notify: Callable[[str], None] | None = None, command: str | None = None) -> SweepReport:
     """Run the plan's runs not yet recorded in ``out``; each finished row is journalled at once.
 
     ``serial`` runs them one after the other in this process (no Dask); ``client`` is an
     already-connected ``distributed.Client``; else ``scheduler`` (or ``DASK_SCHEDULER_ADDRESS``)
     is an existing cluster, else a local cluster of ``workers`` processes is started.
+
+    Each call appends a line to ``out/invocations.jsonl`` (``record_invocation``): ``command``
+    (the command line, when the caller gives it), the commit, the wall and CPU time, the outcome.
     """
     out = Path(out).resolve()
+    started = time.time()
+    c0 = cpu_seconds()
     store = ResultStore(out, plan)
     todo = [t for t in plan.tasks if not store.done(t["key"], retry_failed)]
     skipped = len(plan.tasks) - len(todo)
@@ -876,10 +898,58 @@ def run_sweep(plan: Plan, out: str | Path, *, scheduler: str | None = None, work
         if cluster is not None:
             cluster.close()
     counts = {s: sum(1 for t in plan.tasks if store.rows.get(t["key"], {}).get("status") == s) for s in STATUSES}
-    return SweepReport(out=out, table=table, planned=len(plan.tasks), skipped=skipped,
-                       ran=sum(counts.values()) - skipped, counts=counts,
-                       wall_s=round(time.perf_counter() - t0, 3), engine=engine, startup_s=round(startup, 3),
-                       interrupted=interrupted)
+    rep = SweepReport(out=out, table=table, planned=len(plan.tasks), skipped=skipped,
+                      ran=sum(counts.values()) - skipped, counts=counts,
+                      wall_s=round(time.perf_counter() - t0, 3), engine=engine, startup_s=round(startup, 3),
+                      interrupted=interrupted)
+    record_invocation(out, rep, started=started, cpu_s=cpu_seconds() - c0, command=command)
+    return rep
+
+
+def source_commit() -> str | None:
+    """The git commit palp runs from (``+dirty`` when its tracked files differ), or None outside a checkout."""
+    import subprocess
+
+    here = Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True,
+                              timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10, check=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head + ("+dirty" if dirty else "") if head else None
+
+
+def record_invocation(out: Path, rep: SweepReport, *, started: float, cpu_s: float, command: str | None) -> dict:
+    """Append one line to ``out/invocations.jsonl``: the sweep's own wall time (start-up included),
+    the CPU time of this process and of the local cluster's processes once they exited (a remote
+    cluster's workers are not counted: the rows' ``cpu_s`` are), the commit, the outcome."""
+    import datetime as dt
+
+    def utc(t: float) -> str:
+        return dt.datetime.fromtimestamp(t, dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+
+    rec = {"command": command, "commit": source_commit(), "started_utc": utc(started), "finished_utc": utc(time.time()),
+           "wall_s": rep.wall_s, "cpu_s": round(cpu_s, 3), "startup_s": rep.startup_s, "engine": rep.engine,
+           "planned": rep.planned, "skipped": rep.skipped, "ran": rep.ran, "counts": rep.counts,
+           "interrupted": rep.interrupted, "nice": os.nice(0) if hasattr(os, "nice") else None,
+           "env": {k: os.environ[k] for k in ("PALP_CACHE_DIR", "PALP_LOG_WRITER") if k in os.environ}}
+    with open(Path(out) / INVOCATIONS, "a", encoding="utf-8") as fh:
+        fh.write(json.dumps(rec) + "\n")
+    return rec
+
+
+def read_invocations(folder: Path) -> list[dict]:
+    """The lines of a results folder's ``invocations.jsonl`` (none when it has no such file)."""
+    p = Path(folder) / INVOCATIONS
+    if not p.is_file():
+        return []
+    out = []
+    for line in p.read_text(encoding="utf-8").splitlines():
+        with contextlib.suppress(ValueError):
+            out.append(json.loads(line))
+    return out
 
 
 class _NoBar:

@@ -27,6 +27,13 @@ def _need_extra() -> None:
         raise click.ClickException(f"palp-host sweep needs {', '.join(missing)}: pip install 'palp[sweep]'")
 
 
+def _command_line() -> str:
+    """This invocation as typed, with the program's name as ``palp-host`` (the results record it)."""
+    import shlex
+
+    return shlex.join(["palp-host", *sys.argv[1:]])
+
+
 def _default_out(spec: Path) -> Path:
     return Path("sweeps") / spec.stem
 
@@ -87,7 +94,8 @@ def run_cmd(spec: Path, out_dir: Path | None, scheduler: str | None, workers: in
         rep = sweep.run_sweep(plan, out, scheduler=scheduler, workers=workers, serial=serial,
                               retry_failed=retry_failed, ship_logs=ship_logs,
                               progress=not no_progress and not as_json, dashboard=dashboard,
-                              notify=None if as_json else (lambda text: click.echo(text, err=True)))
+                              notify=None if as_json else (lambda text: click.echo(text, err=True)),
+                              command=_command_line())
     except OSError as exc:  # the scheduler cannot be reached, the folder cannot be written
         raise click.ClickException(f"sweep: {exc}") from None
     if as_json:
