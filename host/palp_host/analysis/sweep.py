@@ -60,7 +60,7 @@ SPEC_VERSION = "palp-sweep-1"
 STATUSES = ("ok", "failed", "timeout")
 DISTRIBUTIONS = ("uniform", "loguniform", "normal", "integers", "choice")
 # Scenario tables a dotted key may start with, besides the pipeline's own (observer, contact ...).
-SCENARIO_SECTIONS = ("session", "model", "plant", "finger", "faults")
+SCENARIO_SECTIONS = ("session", "model", "plant", "finger", "faults", "calibration")
 
 # The numeric fields of a session summary (``Session.summary``; tests check the list against one).
 # Its ``wall_s`` is left out: the row's own ``wall_s`` column is the run's wall time.
@@ -191,6 +191,45 @@ class RunSpec:
 
 
 @dataclass(frozen=True)
+class StudySpec:
+    """``[study]``: what ``sweep report`` sums up as a paired comparison of arms over units
+    (``study_report``). Each arm is a prefix of experiment metrics (``sensorless`` for
+    ``sensorless.max_mm``), so one run gives every arm of its unit."""
+
+    arms: Any = field(default_factory=dict)
+    """Arm name → metric prefix, in the order drawn (``calibrated = "sensorless"``)."""
+    metric: str = "max_mm"
+    """Each arm's metric of the figure and of the headline table: ``<prefix>.<metric>``."""
+    unit: str = ""
+    """The swept key that names a unit (``plant.unit.seed``)."""
+    title: str = ""
+    metric_label: str = ""
+    """How the figure and the table name the metric (default: the metric's key)."""
+    target: float | None = None
+    """The metric's target (≤): a line on the figure, and the number of units that meet it."""
+    columns: Any = field(default_factory=dict)
+    """More per-arm metrics for the tables: suffix → label (``points_missed = "points missed"``)."""
+    unit_label: str = ""
+    """A metric that names each unit in the per-unit table (``rig_unit.unit_id``), optional."""
+
+    def validate(self, where: str) -> None:
+        if not isinstance(self.arms, dict) or len(self.arms) < 1:
+            raise ConfigError(f"{where}.arms: expected a table of arm name = metric prefix")
+        for name, prefix in self.arms.items():
+            if not isinstance(prefix, str) or not prefix:
+                raise ConfigError(f"{where}.arms.{name}: expected a metric prefix (a string), got {prefix!r}")
+        if not isinstance(self.columns, dict) or not all(isinstance(v, str) for v in self.columns.values()):
+            raise ConfigError(f"{where}.columns: expected a table of metric suffix = label")
+        if not self.unit:
+            raise ConfigError(f"{where}.unit: name the swept key that identifies a unit, e.g. plant.unit.seed")
+
+    def metric_names(self) -> list[str]:
+        """Every metric the study reads: each arm's figure metric and columns (and the unit label)."""
+        names = [f"{prefix}.{suffix}" for prefix in self.arms.values() for suffix in (self.metric, *self.columns)]
+        return names + ([self.unit_label] if self.unit_label else [])
+
+
+@dataclass(frozen=True)
 class SweepSpec:
     base: BaseSpec
     name: str = "sweep"
@@ -200,11 +239,17 @@ class SweepSpec:
     monte_carlo: MonteCarloSpec | None = None
     metrics: MetricsSpec = field(default_factory=MetricsSpec)
     run: RunSpec = field(default_factory=RunSpec)
+    study: StudySpec | None = None
 
     def validate(self, where: str) -> None:
         for name in ("set", "grid"):
             if not isinstance(getattr(self, name), dict):
                 raise ConfigError(f"{name}: expected a table of dotted key = value")
+        if self.study is not None:
+            collected = set(self.metrics.collect)
+            for name in self.study.metric_names():
+                if name not in collected:
+                    raise ConfigError(f"study: metric {name!r} is not in metrics.collect")
 
 
 @dataclass(frozen=True)
@@ -290,6 +335,8 @@ def load_spec(path: str | Path | None = None, *, text: str | None = None) -> Pla
         for key in grid:
             if key in mc:
                 raise ConfigError(f"grid.{key}: also drawn in monte_carlo.params; sweep a key one way")
+        if spec.study is not None and spec.study.unit not in (*grid, *mc):
+            raise ConfigError(f"study.unit: {spec.study.unit!r} is not a swept key (grid or monte_carlo)")
         for name in spec.metrics.collect:
             _check_metric(name, spec.base.experiment is not None)
             if name in TABLE_COLUMNS or name in grid or name in mc:
@@ -1126,3 +1173,216 @@ def draw_figures(cols: dict, meta: dict, out: Path, formats=("png",), metrics=No
             written.append(str(path))
         plt.close(fig)
     return written
+
+
+# --------------------------------------------------------------------------- study (paired arms over units)
+
+
+def read_study(folder: Path) -> StudySpec | None:
+    """The ``[study]`` of the spec a results folder was run with (its ``spec.toml``), or None."""
+    p = Path(folder) / "spec.toml"
+    if not p.is_file():
+        return None
+    data = parse_toml(p.read_text(encoding="utf-8"), str(p))
+    if "study" not in data:
+        return None
+    try:
+        return from_dict(StudySpec, data["study"], "study")
+    except ConfigError as exc:
+        raise ConfigError(f"{p}: {exc}") from None
+
+
+def spread(values) -> dict:
+    """n, median, the 10th and 90th percentiles (numpy's linear interpolation), min and max."""
+    import numpy as np
+
+    v = np.asarray([x for x in values if x is not None and math.isfinite(x)], float)
+    if not len(v):
+        return {"n": 0, "median": None, "p10": None, "p90": None, "min": None, "max": None}
+    p10, med, p90 = np.percentile(v, [10, 50, 90])
+    return {"n": int(len(v)), "median": float(med), "p10": float(p10), "p90": float(p90),
+            "min": float(v.min()), "max": float(v.max())}
+
+
+def study_summary(cols: dict, study: StudySpec) -> dict:
+    """Per arm: the spread of its metric over the ok runs and how many meet the target, the
+    spread of each column; per unit: every arm's values, or the run's status and reason."""
+    n = len(cols.get("key", []))
+    ok = [i for i in range(n) if cols["status"][i] == "ok"]
+
+    def values(name, idx):
+        return [_num(cols[name][i]) if name in cols else None for i in idx]
+
+    arms = {}
+    for arm, prefix in study.arms.items():
+        main = values(f"{prefix}.{study.metric}", ok)
+        got = [v for v in main if v is not None]
+        arms[arm] = {"prefix": prefix, "metric": spread(main),
+                     "meet": None if study.target is None else sum(v <= study.target for v in got),
+                     "columns": {c: spread(values(f"{prefix}.{c}", ok)) for c in study.columns}}
+    units = []
+    for i in sorted(range(n), key=lambda i: _sort_key(cols[study.unit][i])):
+        units.append({"unit": cols[study.unit][i],
+                      "label": cols[study.unit_label][i] if study.unit_label in cols else None,
+                      "status": cols["status"][i], "reason": cols["reason"][i] or "",
+                      "arms": {arm: {c: _num(cols[f"{prefix}.{c}"][i]) if f"{prefix}.{c}" in cols else None
+                                     for c in (study.metric, *study.columns)}
+                               for arm, prefix in study.arms.items()}})
+    return {"runs": n, "ok": len(ok), "arms": arms, "units": units}
+
+
+def draw_study(summary: dict, study: StudySpec, path: Path, name: str = "") -> str:
+    """The study's distribution figure: left, each arm's per-unit values as a strip over a box
+    (the box: quartiles, whiskers to the extremes), a unit's arms joined by a line; right, the
+    values unit by unit. The target as a dashed line; a unit whose run failed as a cross on the axis."""
+    import numpy as np
+
+    from palp_host.analysis.experiments.common import figure
+
+    plt = figure()
+    arms = list(study.arms)
+    label = study.metric_label or study.metric
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11.0, 4.4), gridspec_kw={"width_ratios": [1, 1.7]})
+    per_arm = [[u["arms"][a][study.metric] for u in summary["units"]] for a in arms]
+    finite = [v for vs in per_arm for v in vs if v is not None]
+    log = bool(finite) and min(finite) > 0 and max(finite) / min(finite) > 8
+    rng = np.random.default_rng(0)
+    jitter = rng.uniform(-0.08, 0.08, len(summary["units"]))
+    for j, u in enumerate(summary["units"]):
+        ys = [u["arms"][a][study.metric] for a in arms]
+        xs = [k + jitter[j] for k, y in enumerate(ys) if y is not None]
+        ax.plot(xs, [y for y in ys if y is not None], "-", color="0.7", lw=0.7, zorder=1)
+    for k, vs in enumerate(per_arm):
+        got = [v for v in vs if v is not None]
+        if got:
+            ax.boxplot([got], positions=[k], widths=0.45, whis=(0, 100), showfliers=False,
+                       medianprops={"color": f"C{k}", "lw": 2}, zorder=2)
+        ax.plot([k + jitter[j] for j, v in enumerate(vs) if v is not None], got, "o", ms=4.5, color=f"C{k}",
+                alpha=0.8, zorder=3)
+    ax.set_xticks(range(len(arms)), [f"{a}\n(n = {summary['arms'][a]['metric']['n']})" for a in arms])
+    units = [u["unit"] for u in summary["units"]]
+    pos = np.arange(len(units))
+    for k, a in enumerate(arms):
+        ys = np.array([np.nan if u["arms"][a][study.metric] is None else u["arms"][a][study.metric]
+                       for u in summary["units"]])
+        ax2.plot(pos + 0.12 * (k - (len(arms) - 1) / 2), ys, "o", ms=5, color=f"C{k}", label=a)
+    bad = [j for j, u in enumerate(summary["units"]) if u["status"] != "ok"]
+    for axis in (ax, ax2):
+        if log:
+            axis.set_yscale("log")
+        if study.target is not None:
+            axis.axhline(study.target, color="C3", ls="--", lw=1.2,
+                         label=f"target ≤ {study.target:g}" if axis is ax2 else None)
+        axis.set_ylabel(label)
+        axis.grid(alpha=0.3, which="both" if log else "major")
+    if bad:
+        lo = ax2.get_ylim()[0]
+        ax2.plot(pos[bad], [lo] * len(bad), "x", color="k", ms=8, clip_on=False, label="run failed")
+    ax2.set_xticks(pos, [str(u) for u in units], fontsize=7)
+    ax2.set_xlabel(study.unit)
+    ax2.legend(fontsize=7)
+    meets = ", ".join(f"{a} {summary['arms'][a]['meet']}/{summary['arms'][a]['metric']['n']}" for a in arms
+                      if summary["arms"][a]["meet"] is not None)
+    fig.suptitle((study.title or name or "study") + (f" — units meeting ≤ {study.target:g}: {meets}" if meets else ""),
+                 fontsize=9)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return str(path)
+
+
+def _f(v, nd: int = 2) -> str:
+    return "—" if v is None else f"{v:.{nd}f}"
+
+
+def _decimals(values) -> int:
+    """0 for a column of whole numbers (a count), else 2."""
+    got = [v for v in values if v is not None]
+    return 0 if got and all(float(v).is_integer() for v in got) else 2
+
+
+def _range(s: dict, lo: str, hi: str, nd: int = 2) -> str:
+    return "—" if s[lo] is None else f"{s[lo]:.{nd}f}–{s[hi]:.{nd}f}"
+
+
+def study_markdown(summary: dict, study: StudySpec, meta: dict, invocations: list[dict], figure_name: str,
+                   report_command: str | None = None) -> str:
+    """The study's summary page: the headline table per arm, the columns' spread, every unit
+    (a failed run a row with its reason), and how it was produced (commands, commit, wall and CPU time)."""
+    label = study.metric_label or study.metric
+    arms = list(study.arms)
+    lines = [f"# {study.title or meta.get('name', 'study')}", ""]
+    lines += [f"{summary['ok']} of {summary['runs']} runs ok (of {meta.get('runs_planned', summary['runs'])} planned); "
+              f"arms: " + "; ".join(f"**{a}** = `{p}.*`" for a, p in study.arms.items()) + ".", ""]
+    lines += [f"![{figure_name}]({figure_name})", ""]
+    tgt = f"units ≤ {study.target:g}" if study.target is not None else None
+    head = ["arm", "n", "median", "10th–90th percentile", "min–max", *([tgt] if tgt else [])]
+    lines += [f"**{label}** over the units:", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for a in arms:
+        s, meet = summary["arms"][a]["metric"], summary["arms"][a]["meet"]
+        cells = [a, str(s["n"]), _f(s["median"]), _range(s, "p10", "p90"), _range(s, "min", "max")]
+        if tgt:
+            cells.append("—" if meet is None else f"{meet} of {s['n']}")
+        lines.append("| " + " | ".join(cells) + " |")
+    if study.columns:
+        head = ["arm", "metric", "n", "median", "10th–90th percentile", "min–max"]
+        lines += ["", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for a in arms:
+            for c, clabel in study.columns.items():
+                s = summary["arms"][a]["columns"][c]
+                nd = _decimals(u["arms"][a][c] for u in summary["units"])
+                lines.append("| " + " | ".join([a, clabel or c, str(s["n"]), _f(s["median"], nd),
+                                                 _range(s, "p10", "p90", nd), _range(s, "min", "max", nd)]) + " |")
+    per = [(a, c) for a in arms for c in (study.metric, *study.columns)]
+    names = {study.metric: label, **{c: (lbl or c) for c, lbl in study.columns.items()}}
+    head = [study.unit, *(["unit"] if study.unit_label else []), *(f"{a}: {names[c]}" for a, c in per), "status"]
+    lines += ["", "Every unit:", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    nds = {(a, c): _decimals(u["arms"][a][c] for u in summary["units"]) for a, c in per}
+    for u in summary["units"]:
+        cells = [str(u["unit"]), *([str(u["label"] or "—")] if study.unit_label else [])]
+        cells += [_f(u["arms"][a][c], nds[a, c]) for a, c in per]
+        cells.append(u["status"] if u["status"] == "ok" and not u["reason"]
+                     else f"{u['status']}: {u['reason']}".replace("|", "\\|"))
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "## How it was produced", ""]
+    if invocations:
+        wall = sum(float(r.get("wall_s") or 0.0) for r in invocations)
+        cpu = sum(float(r.get("cpu_s") or 0.0) for r in invocations)
+        commits = sorted({str(r.get("commit")) for r in invocations})
+        lines += ["```"]
+        for r in invocations:
+            env = " ".join(f"{k}={v}" for k, v in (r.get("env") or {}).items())
+            nice = r.get("nice")
+            pre = (f"{env} " if env else "") + (f"nice -n {nice} " if nice else "")
+            lines.append(pre + str(r.get("command") or "(run_sweep called from Python)"))
+        if report_command:
+            lines.append(report_command)
+        lines += ["```", ""]
+        lines += [f"- commit: {', '.join(f'`{c}`' for c in commits)}"]
+        for r in invocations:
+            lines.append(f"- {r.get('started_utc')} → {r.get('finished_utc')}: {r.get('ran')} runs on {r.get('engine')}, "
+                         f"{r.get('skipped')} already recorded; wall {r.get('wall_s', 0):.0f} s, CPU {r.get('cpu_s', 0):.0f} s "
+                         f"(this process and the local cluster's)")
+        lines.append(f"- total: wall {wall:.0f} s ({wall / 60:.1f} min), CPU {cpu:.0f} s ({cpu / 60:.1f} min)")
+    elif report_command:
+        lines += ["```", report_command, "```", ""]
+    lines.append("")
+    return "\n".join(lines)
+
+
+def study_report(folder: Path, cols: dict, meta: dict, out_prefix: Path, formats=("png",),
+                 report_command: str | None = None) -> list[str]:
+    """Write the study of a results folder: ``<out_prefix>.<format>`` (the figure) and
+    ``<out_prefix>.md`` (the summary). Nothing when the spec it ran with has no ``[study]``."""
+    study = read_study(folder)
+    if study is None:
+        return []
+    summary = study_summary(cols, study)
+    out_prefix = Path(out_prefix)
+    written = [draw_study(summary, study, out_prefix.with_name(f"{out_prefix.name}.{f}"), meta.get("name", ""))
+               for f in formats]
+    md = out_prefix.with_name(f"{out_prefix.name}.md")
+    md.write_text(study_markdown(summary, study, meta, read_invocations(folder), Path(written[0]).name,
+                                 report_command), encoding="utf-8")
+    return [*written, str(md)]

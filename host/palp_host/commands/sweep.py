@@ -28,10 +28,25 @@ def _need_extra() -> None:
 
 
 def _command_line() -> str:
-    """This invocation as typed, with the program's name as ``palp-host`` (the results record it)."""
+    """This subcommand's invocation, rebuilt from its parsed parameters (the results record it):
+    ``palp-host sweep report RESULTS --study-out PREFIX``; options left at their default are left out."""
     import shlex
 
-    return shlex.join(["palp-host", *sys.argv[1:]])
+    ctx = click.get_current_context()
+    words = ["palp-host", *ctx.command_path.split()[1:]]
+    for param in ctx.command.params:
+        value = ctx.params.get(param.name)
+        if isinstance(param, click.Argument):
+            words.append(str(value))
+        elif isinstance(value, tuple):  # a repeatable option
+            if value != (param.default if isinstance(param.default, tuple) else ()):
+                for v in value:
+                    words += [param.opts[0], str(v)]
+        elif value is True:
+            words.append(param.opts[0])
+        elif value not in (None, False) and value != param.default:
+            words += [param.opts[0], str(value)]
+    return shlex.join(words)
 
 
 def _default_out(spec: Path) -> Path:
@@ -122,10 +137,14 @@ def run_cmd(spec: Path, out_dir: Path | None, scheduler: str | None, workers: in
               show_default=True, help="Figure format (repeat for both).")
 @click.option("--metric", "metrics", multiple=True, help="Only this metric (repeatable).")
 @click.option("--param", "params", multiple=True, help="Only against this parameter (repeatable).")
-@click.option("--no-figures", is_flag=True, help="Only the summary table.")
+@click.option("--no-figures", is_flag=True, help="Only the summary table (no figures, no study).")
+@click.option("--study-out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="When the spec has a [study]: write its figure and summary as PREFIX.png and PREFIX.md "
+              "(default: RESULTS/study).")
 def report_cmd(results: Path, fig_dir: Path | None, formats: tuple[str, ...], metrics: tuple[str, ...],
-               params: tuple[str, ...], no_figures: bool) -> None:
-    """Summary table and metric-against-parameter figures of a sweep's RESULTS (folder or .parquet)."""
+               params: tuple[str, ...], no_figures: bool, study_out: Path | None) -> None:
+    """Summary table and metric-against-parameter figures of a sweep's RESULTS (folder or .parquet),
+    and, when the spec it ran has a [study], the study's distribution figure and summary page."""
     _need_extra()
     from palp_common.config import ConfigError
     from palp_host.analysis import sweep
@@ -143,3 +162,12 @@ def report_cmd(results: Path, fig_dir: Path | None, formats: tuple[str, ...], me
         for f in sweep.draw_figures(cols, meta, fig_dir or folder / "figures", formats, metrics or None,
                                     params or None):
             click.echo(f"figure: {f}")
+    if no_figures:
+        return
+    try:
+        study = sweep.study_report(folder, cols, meta, study_out or folder / "study", formats,
+                                   report_command=_command_line())
+    except ConfigError as exc:
+        raise click.ClickException(str(exc)) from None
+    for f in study:
+        click.echo(f"study: {f}")
