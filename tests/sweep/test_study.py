@@ -112,3 +112,11 @@ def test_the_calibration_mode_is_a_sweepable_key(make_spec):
 
     modes = [tomllib.loads(t["scenario_text"]).get("calibration", {}).get("mode") for t in plan.tasks]
     assert modes == ["auto", "none"]
+
+
+def test_the_study_page_carries_the_specs_notes(tmp_path):
+    spec = STUDY_SPEC.replace('target = 1.0', 'target = 1.0\nnotes = ["every run on noise seed 2"]')
+    folder = _results(tmp_path, spec)
+    cols, meta, _ = sweep.read_results(folder)
+    sweep.study_report(folder, cols, meta, tmp_path / "s")
+    assert "- every run on noise seed 2" in (tmp_path / "s.md").read_text()

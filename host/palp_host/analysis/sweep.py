@@ -211,6 +211,8 @@ class StudySpec:
     """More per-arm metrics for the tables: suffix → label (``points_missed = "points missed"``)."""
     unit_label: str = ""
     """A metric that names each unit in the per-unit table (``rig_unit.unit_id``), optional."""
+    notes: list[str] = field(default_factory=list)
+    """Lines for the summary page: the conditions every run shares, what was reduced, ..."""
 
     def validate(self, where: str) -> None:
         if not isinstance(self.arms, dict) or len(self.arms) < 1:
@@ -1316,6 +1318,8 @@ def study_markdown(summary: dict, study: StudySpec, meta: dict, invocations: lis
     lines += [f"{summary['ok']} of {summary['runs']} runs ok (of {meta.get('runs_planned', summary['runs'])} planned); "
               f"arms: " + "; ".join(f"**{a}** = `{p}.*`" for a, p in study.arms.items()) + ".", ""]
     lines += [f"![{figure_name}]({figure_name})", ""]
+    if study.notes:
+        lines += [f"- {n}" for n in study.notes] + [""]
     tgt = f"units ≤ {study.target:g}" if study.target is not None else None
     head = ["arm", "n", "median", "10th–90th percentile", "min–max", *([tgt] if tgt else [])]
     lines += [f"**{label}** over the units:", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
