@@ -207,6 +207,8 @@ class StudySpec:
     """How the figure and the table name the metric (default: the metric's key)."""
     target: float | None = None
     """The metric's target (≤): a line on the figure, and the number of units that meet it."""
+    target_unit: str = ""
+    """The target's unit, as the page and the figure print it (``mm``)."""
     columns: Any = field(default_factory=dict)
     """More per-arm metrics for the tables: suffix → label (``points_missed = "points missed"``)."""
     unit_label: str = ""
@@ -1269,12 +1271,20 @@ def draw_study(summary: dict, study: StudySpec, path: Path, name: str = "") -> s
                        for u in summary["units"]])
         ax2.plot(pos + 0.12 * (k - (len(arms) - 1) / 2), ys, "o", ms=5, color=f"C{k}", label=a)
     bad = [j for j, u in enumerate(summary["units"]) if u["status"] != "ok"]
+    tgt = _target_text(study)
     for axis in (ax, ax2):
         if log:
+            from matplotlib.ticker import FixedLocator, FormatStrFormatter, NullFormatter
+
             axis.set_yscale("log")
+            lo, hi = min(finite + ([study.target] if study.target else [])), max(finite)
+            ticks = [m * 10.0 ** e for e in range(math.floor(math.log10(lo)) - 1, math.ceil(math.log10(hi)) + 1)
+                     for m in (1, 2, 5) if lo / 2.5 <= m * 10.0 ** e <= hi * 2.5]
+            axis.yaxis.set_major_locator(FixedLocator(ticks))
+            axis.yaxis.set_major_formatter(FormatStrFormatter("%g"))
+            axis.yaxis.set_minor_formatter(NullFormatter())
         if study.target is not None:
-            axis.axhline(study.target, color="C3", ls="--", lw=1.2,
-                         label=f"target ≤ {study.target:g}" if axis is ax2 else None)
+            axis.axhline(study.target, color="C3", ls="--", lw=1.2, label=f"target {tgt}" if axis is ax2 else None)
         axis.set_ylabel(label)
         axis.grid(alpha=0.3, which="both" if log else "major")
     if bad:
@@ -1285,13 +1295,18 @@ def draw_study(summary: dict, study: StudySpec, path: Path, name: str = "") -> s
     ax2.legend(fontsize=7)
     meets = ", ".join(f"{a} {summary['arms'][a]['meet']}/{summary['arms'][a]['metric']['n']}" for a in arms
                       if summary["arms"][a]["meet"] is not None)
-    fig.suptitle((study.title or name or "study") + (f" — units meeting ≤ {study.target:g}: {meets}" if meets else ""),
+    fig.suptitle((study.title or name or "study") + (f"\nunits meeting {tgt}: {meets}" if meets else ""),
                  fontsize=9)
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return str(path)
+
+
+def _target_text(study: StudySpec) -> str:
+    """``≤ 1 mm``: the target as the page and the figure print it."""
+    return "" if study.target is None else f"≤ {study.target:g}" + (f" {study.target_unit}" if study.target_unit else "")
 
 
 def _f(v, nd: int = 2) -> str:
@@ -1320,7 +1335,7 @@ def study_markdown(summary: dict, study: StudySpec, meta: dict, invocations: lis
     lines += [f"![{figure_name}]({figure_name})", ""]
     if study.notes:
         lines += [f"- {n}" for n in study.notes] + [""]
-    tgt = f"units ≤ {study.target:g}" if study.target is not None else None
+    tgt = f"units {_target_text(study)}" if study.target is not None else None
     head = ["arm", "n", "median", "10th–90th percentile", "min–max", *([tgt] if tgt else [])]
     lines += [f"**{label}** over the units:", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for a in arms:
@@ -1340,8 +1355,9 @@ def study_markdown(summary: dict, study: StudySpec, meta: dict, invocations: lis
                                                  _range(s, "p10", "p90", nd), _range(s, "min", "max", nd)]) + " |")
     per = [(a, c) for a in arms for c in (study.metric, *study.columns)]
     names = {study.metric: label, **{c: (lbl or c) for c, lbl in study.columns.items()}}
-    head = [study.unit, *(["unit"] if study.unit_label else []), *(f"{a}: {names[c]}" for a, c in per), "status"]
-    lines += ["", "Every unit:", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    head = [study.unit, *([study.unit_label] if study.unit_label else []), *(f"{a}: {c}" for a, c in per), "status"]
+    lines += ["", "Every unit (" + "; ".join(f"`{c}` = {names[c]}" for c in (study.metric, *study.columns)) + "):",
+              "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     nds = {(a, c): _decimals(u["arms"][a][c] for u in summary["units"]) for a, c in per}
     for u in summary["units"]:
         cells = [str(u["unit"]), *([str(u["label"] or "—")] if study.unit_label else [])]
