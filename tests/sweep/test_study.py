@@ -104,6 +104,7 @@ def test_each_sweep_call_appends_its_invocation(make_spec, tmp_path):
     assert [(r["ran"], r["skipped"]) for r in lines] == [(1, 0), (0, 1)]
     assert lines[0]["command"] == "palp-host sweep x" and lines[0]["counts"]["failed"] == 1
     assert lines[0]["wall_s"] >= 0 and lines[0]["cpu_s"] >= 0 and "started_utc" in lines[0]
+    assert lines[0]["commit"] is None or len(lines[0]["commit"].split("+")[0]) == 40
 
 
 def test_the_calibration_mode_is_a_sweepable_key(make_spec):

@@ -880,6 +880,7 @@ def run_sweep(plan: Plan, out: str | Path, *, scheduler: str | None = None, work
     out = Path(out).resolve()
     started = time.time()
     c0 = cpu_seconds()
+    commit = source_commit()  # now: the code may change while a long sweep runs
     store = ResultStore(out, plan)
     todo = [t for t in plan.tasks if not store.done(t["key"], retry_failed)]
     skipped = len(plan.tasks) - len(todo)
@@ -953,7 +954,7 @@ def run_sweep(plan: Plan, out: str | Path, *, scheduler: str | None = None, work
                       ran=sum(counts.values()) - skipped, counts=counts,
                       wall_s=round(time.perf_counter() - t0, 3), engine=engine, startup_s=round(startup, 3),
                       interrupted=interrupted)
-    record_invocation(out, rep, started=started, cpu_s=cpu_seconds() - c0, command=command)
+    record_invocation(out, rep, started=started, cpu_s=cpu_seconds() - c0, command=command, commit=commit)
     return rep
 
 
@@ -972,16 +973,17 @@ def source_commit() -> str | None:
     return head + ("+dirty" if dirty else "") if head else None
 
 
-def record_invocation(out: Path, rep: SweepReport, *, started: float, cpu_s: float, command: str | None) -> dict:
+def record_invocation(out: Path, rep: SweepReport, *, started: float, cpu_s: float, command: str | None,
+                      commit: str | None) -> dict:
     """Append one line to ``out/invocations.jsonl``: the sweep's own wall time (start-up included),
     the CPU time of this process and of the local cluster's processes once they exited (a remote
-    cluster's workers are not counted: the rows' ``cpu_s`` are), the commit, the outcome."""
+    cluster's workers are not counted: the rows' ``cpu_s`` are), the commit it started from, the outcome."""
     import datetime as dt
 
     def utc(t: float) -> str:
         return dt.datetime.fromtimestamp(t, dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
 
-    rec = {"command": command, "commit": source_commit(), "started_utc": utc(started), "finished_utc": utc(time.time()),
+    rec = {"command": command, "commit": commit, "started_utc": utc(started), "finished_utc": utc(time.time()),
            "wall_s": rep.wall_s, "cpu_s": round(cpu_s, 3), "startup_s": rep.startup_s, "engine": rep.engine,
            "planned": rep.planned, "skipped": rep.skipped, "ran": rep.ran, "counts": rep.counts,
            "interrupted": rep.interrupted, "nice": os.nice(0) if hasattr(os, "nice") else None,
@@ -1383,7 +1385,8 @@ def study_markdown(summary: dict, study: StudySpec, meta: dict, invocations: lis
         for r in invocations:
             lines.append(f"- {r.get('started_utc')} → {r.get('finished_utc')}: {r.get('ran')} runs on {r.get('engine')}, "
                          f"{r.get('skipped')} already recorded; wall {r.get('wall_s', 0):.0f} s, CPU {r.get('cpu_s', 0):.0f} s "
-                         f"(this process and the local cluster's)")
+                         f"(this process and the local cluster's); commit `{r.get('commit')}`"
+                         + (f". {r['note']}" if r.get("note") else ""))
         lines.append(f"- total: wall {wall:.0f} s ({wall / 60:.1f} min), CPU {cpu:.0f} s ({cpu / 60:.1f} min)")
     elif report_command:
         lines += ["```", report_command, "```", ""]
