@@ -121,3 +121,18 @@ def test_the_study_page_carries_the_specs_notes(tmp_path):
     cols, meta, _ = sweep.read_results(folder)
     sweep.study_report(folder, cols, meta, tmp_path / "s")
     assert "- every run on noise seed 2" in (tmp_path / "s.md").read_text()
+
+
+def test_sweep_report_draws_no_figure_for_a_metric_of_text(tmp_path):
+    spec = STUDY_SPEC.replace('collect = [', 'collect = ["unit_id", ')
+    plan = sweep.load_spec(text=spec)
+    store = sweep.ResultStore(tmp_path / "res", plan)
+    for t in plan.tasks:
+        store.add({"key": t["key"], "index": t["index"], "params": t["params"], "status": "ok", "reason": "",
+                   "metrics": {"unit_id": f"u{t['index']}", "cal.max_mm": 1.0, "cal.points_missed": 0.0,
+                               "raw.max_mm": 9.0, "raw.points_missed": 0.0},
+                   "log_paths": [], "worker": "w", "wall_s": 1.0, "cpu_s": 1.0, "finished_at": 0.0})
+    store.write_table()
+    cols, meta, folder = sweep.read_results(tmp_path / "res")
+    drawn = [p.split("/")[-1] for p in sweep.draw_figures(cols, meta, tmp_path / "fig")]
+    assert "unit_id.png" not in drawn and "cal.max_mm.png" in drawn

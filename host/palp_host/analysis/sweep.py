@@ -1135,8 +1135,8 @@ def draw_figures(cols: dict, meta: dict, out: Path, formats=("png",), metrics=No
     written = []
     out.mkdir(parents=True, exist_ok=True)
     for m in metrics:
-        if not params:
-            continue
+        if not params or not any(_num(cols[m][i]) is not None for i in ok):
+            continue  # nothing to draw: no ok run, or a metric of text (a unit id, a model's name)
         fig, axes = plt.subplots(1, len(params), figsize=(4.4 * len(params), 3.6), squeeze=False)
         for ax, p in zip(axes[0], params, strict=True):
             others = [q for q in params if q != p and 1 < len({_key(cols[q][i]) for i in ok}) <= 8]
