@@ -206,3 +206,25 @@ def test_true_realized_stiffness_is_true_force_over_true_displacement():
     s = _series()
     k = true_realized_stiffness(s, true_home(s, [0.0, 0.0, 0.0])["home_mm"])
     assert np.all(np.isnan(k[:500])) and np.allclose(k[500:], 0.05)
+
+
+def test_lattice_percentile_counts_an_undetected_sample_as_a_miss():
+    from palp_host.analysis.experiments.seed2_fig7 import lattice_percentile_mm
+
+    detected = np.linspace(0.0, 1.0, 100)
+    with_misses = np.concatenate((detected[:98], [np.nan, np.nan]))
+    assert lattice_percentile_mm(with_misses, 99.0) > lattice_percentile_mm(detected[:98], 99.0)
+
+
+def test_lattice_percentile_is_infinite_when_more_than_its_tail_goes_undetected():
+    from palp_host.analysis.experiments.seed2_fig7 import lattice_percentile_mm
+
+    e = np.concatenate((np.zeros(95), np.full(5, np.nan)))
+    assert lattice_percentile_mm(e, 99.0) == float("inf")
+
+
+def test_lattice_percentile_equals_numpys_when_every_sample_is_detected():
+    from palp_host.analysis.experiments.seed2_fig7 import lattice_percentile_mm
+
+    e = np.random.default_rng(3).random(777)
+    assert lattice_percentile_mm(e, 99.0) == pytest.approx(np.percentile(e, 99.0), rel=1e-12)

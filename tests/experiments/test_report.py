@@ -103,3 +103,10 @@ def test_check_cannot_tell_without_a_commit_on_the_page(tmp_path):
     md = tmp_path / "RESULTS.md"
     md.write_text("# results\n")
     assert check(md, io.StringIO(), tmp_path) == 2
+
+
+def test_a_results_page_with_a_figure_is_included_as_a_section_that_links_it_from_docs(tmp_path):
+    (tmp_path / "results").mkdir()
+    (tmp_path / "results" / "study.md").write_text("# A study\n\n![f](study.png)\n", encoding="utf-8")
+    page = render([], None, tmp_path / "RESULTS.md", "cmd")
+    assert "## A study" in page and "](results/study.png)" in page

@@ -209,6 +209,16 @@ def check(md_path: Path, out=None, root: Path | None = None) -> int:
     return 1 if changed else 0
 
 
+def include_extra(text: str) -> str:
+    """A page of docs/results/ as a section of RESULTS.md: a title becomes a section (``#`` →
+    ``##``), and a figure named beside the page is linked from docs/ (``](x.png)`` →
+    ``](results/x.png)``), so the page reads the same on its own and included."""
+    lines = text.rstrip().split("\n")
+    if lines and lines[0].startswith("# "):
+        lines[0] = "#" + lines[0]
+    return re.sub(r"\]\(([^/():]+\.(?:png|svg))\)", r"](results/\1)", "\n".join(lines))
+
+
 def render(results: list[dict], bench_text: str | None, md_path: Path, command: str,
            source: dict | None = None) -> str:
     m = machine()
@@ -237,7 +247,7 @@ def render(results: list[dict], bench_text: str | None, md_path: Path, command: 
     # Measurements that are not experiments (the firmware tick on a Cortex-M, a free-running
     # session under load) are written by hand beside the figures and kept on every regeneration.
     for extra in sorted((md_path.parent / "results").glob("*.md")):
-        parts += [extra.read_text(encoding="utf-8").rstrip(), ""]
+        parts += [include_extra(extra.read_text(encoding="utf-8")), ""]
     if bench_text:
         parts += ["## Benchmarks (`palp-host bench`)", "", "```", bench_text, "```", ""]
     return "\n".join(parts)

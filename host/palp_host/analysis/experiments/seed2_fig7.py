@@ -12,6 +12,7 @@ of minutes; ``ALL_POINTS = True`` presses all 61.
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -117,6 +118,22 @@ def pushing(s: common.Series) -> np.ndarray:
     return (fmag >= MIN_FORCE_N) & np.all(np.isfinite(s.true_point_mm), axis=1)
 
 
+def lattice_percentile_mm(err_mm: np.ndarray, pct: float) -> float:
+    """The ``pct``-th percentile of the detection error over the pushing samples, where a sample
+    with no contact detected (NaN) counts as an error larger than any: leaving it out would let
+    a detector that gives up on its hard samples score better. +inf when more than
+    (100 − pct) % of the samples went undetected."""
+    e = np.asarray(err_mm, float)
+    if e.size == 0:
+        return math.nan
+    e = np.sort(np.where(np.isfinite(e), e, np.inf))
+    rank = (pct / 100.0) * (e.size - 1)  # numpy's default (linear) definition
+    lo, hi = int(math.floor(rank)), int(math.ceil(rank))
+    if not math.isfinite(e[hi]):
+        return math.inf
+    return float(e[lo] + (e[hi] - e[lo]) * (rank - lo))
+
+
 def summarise(points: list[dict], s: common.Series) -> dict:
     """The lattice over samples (percentile, max, mean of every sample at ≥ 1 N) and over points
     (the max of the per-point medians, as earlier results stated it)."""
@@ -126,8 +143,12 @@ def summarise(points: list[dict], s: common.Series) -> dict:
     sel = pushing(s)
     err = np.linalg.norm(s.point_mm[sel] - s.true_point_mm[sel], axis=1)
     over = metrics.error_percentile(err, LATTICE_PERCENTILE)
-    return {"max_mm": over["value"], "percentile": LATTICE_PERCENTILE, "sample_max_mm": over["max"],
+    p99 = lattice_percentile_mm(err, LATTICE_PERCENTILE)
+    # "p99_mm" names what it is; "max_mm" is the same figure under the key that sweep specs
+    # written before the rename collect (data/sweeps/*.toml, docs/results/unit-study.md).
+    return {"p99_mm": p99, "max_mm": p99, "percentile": LATTICE_PERCENTILE, "sample_max_mm": over["max"],
             "mean_mm": over["mean"], "samples": int(sel.sum()), "samples_detected": over["n"],
+            "samples_undetected": int(sel.sum()) - over["n"],
             "max_of_point_medians_mm": float(e[ok].max()) if ok.any() else float("nan"),
             "mean_of_point_medians_mm": float(e[ok].mean()) if ok.any() else float("nan"),
             "points": len(points), "points_missed": int((~ok).sum()),
@@ -150,7 +171,7 @@ def draw(runs: dict, pts: np.ndarray, out: Path) -> str:
         ax.set_aspect("equal")
         ax.set_xlabel("x [mm] (model file)")
         ax.set_ylabel("y [mm]")
-        ax.set_title(f"{sensing}: p{summ['percentile']:g} {summ['max_mm']:.2f} mm, mean {summ['mean_mm']:.2f} mm "
+        ax.set_title(f"{sensing}: p{summ['percentile']:g} {summ['p99_mm']:.2f} mm, mean {summ['mean_mm']:.2f} mm "
                      "(samples ≥ 1 N)", fontsize=9)
         ax.legend(fontsize=7, loc="upper right")
         fig.colorbar(sc, ax=ax, label="median error [mm]")
@@ -184,15 +205,15 @@ def run(out: Path, quick: bool) -> dict:
                "1.2 N, and Eq. 9's line moves with it (a torque error over |f| shifts the line sideways). Worst "
                f"point {summ['worst_point_file_mm']} mm (file coordinates)."
                + (" With the F/T wrench the same mesh query is within "
-                  f"{summaries['ft']['max_mm']:.2f} mm, so the error is the observer's estimate, not the contact "
+                  f"{summaries['ft']['p99_mm']:.2f} mm, so the error is the observer's estimate, not the contact "
                   "query; the pressure sensor noise alone (0.2 kPa × 68 mm² ≈ 0.014 N a chamber) is far smaller, "
                   "so it is the observer's model error that remains (calibrated: what the fit leaves of the "
                   "unit's friction, areas and sensor errors)." if sensing == "sensorless" and "ft" in summaries
                   else ""))
         pct = f"p{LATTICE_PERCENTILE:g}"
-        rows.append(row(f"{label}: lattice max ({pct} of samples ≥ {MIN_FORCE_N:g} N)", summ["max_mm"], "mm",
+        rows.append(row(f"{label}: lattice max ({pct} of samples ≥ {MIN_FORCE_N:g} N)", summ["p99_mm"], "mm",
                         paper="2 (max, F/T, far from the sensor)" if sensing == "ft" else "—",
-                        target=f"≤ {lim:g} mm", met=bool(summ["max_mm"] <= lim and summ["points_missed"] == 0),
+                        target=f"≤ {lim:g} mm", met=bool(summ["p99_mm"] <= lim and summ["points_missed"] == 0),
                         why=why))
         rows.append(row(f"{label}: lattice max, every sample", summ["sample_max_mm"], "mm"))
         rows.append(row(f"{label}: max of per-point medians", summ["max_of_point_medians_mm"], "mm"))
@@ -206,16 +227,19 @@ def run(out: Path, quick: bool) -> dict:
             rows.append(row(f"{label}: force error while pushing, RMS % of the push", fe_pct, "%"))
         rows.append(row(f"{label}: force error while pushing, RMS", fe["rms"], "N"))
         rows.append(row(f"{label}: points never detected", summ["points_missed"], f"of {summ['points']}"))
+        rows.append(row(f"{label}: samples ≥ {MIN_FORCE_N:g} N with no contact detected", summ["samples_undetected"],
+                        f"of {summ['samples']}"))
     u = summaries[UNCALIBRATED]
     rows.append(row(f"sensorless uncalibrated: lattice max (p{LATTICE_PERCENTILE:g} of samples ≥ {MIN_FORCE_N:g} N)",
-                    u["max_mm"], "mm"))
+                    u["p99_mm"], "mm"))
     rows.append(row("sensorless uncalibrated: max of per-point medians", u["max_of_point_medians_mm"], "mm"))
     rows.append(row("sensorless uncalibrated: error mean over samples", u["mean_mm"], "mm"))
     rows.append(row("sensorless uncalibrated: force error while pushing, RMS % of the push", u["force_error_pct"], "%"))
     return result(EXPERIMENT, quick=quick, rows=rows, metrics=summaries | {"rig_unit": common.rig_unit(summaries["sensorless"]["calibration"])},
                   figures=[fig], logs=logs, sessions=sessions,
                   notes=[f"{len(pts)} lattice points; the lattice max is the {LATTICE_PERCENTILE:g}th percentile of "
-                         f"the error over every sample with the true force ≥ {MIN_FORCE_N} N (the per-point medians, "
+                         f"the error over every sample with the true force ≥ {MIN_FORCE_N} N, a sample with no contact "
+                         "detected counting as a miss (the per-point medians, "
                          "as earlier results took the max of, are in per_point); reference = the plant's true contact "
                          "point (the pad's, within ~0.5 mm of the nominal lattice point, see offset_to_nominal_mm).",
                          f"Tissue {TISSUE_N_PER_MM} N/mm so 1.2 N pushes stay inside the stroke.",
