@@ -39,6 +39,7 @@ import numpy as np
 
 from palp_common.config import ConfigError, require_range
 from palp_common.rig import RigConfig
+from palp_host.control import board
 from palp_host.control.compliance import Compliance, ComplianceConfig, realized_stiffness
 from palp_host.control.contact import Contact, ContactConfig, ContactDetector
 from palp_host.control.kinematics import (
@@ -93,6 +94,14 @@ class ControlConfig:
     inertia_comp_kg: float = 0.0
     # Acceleration feed-forward to the link servos: this mass per link (kg) × J·ḧ_cmd, 0 = off.
     accel_ff_kg: float = 0.0
+    # Board mode (render_mode = "board", docs/RENDERING.md): the board's servo renders the
+    # stiffness along one soft link direction at its tick rate; the host sends û, k_soft, d_soft.
+    # Task damping along the soft direction b = 2 ζ √(K m): this ζ and this mass (kg).
+    board_zeta: float = 1.0
+    board_mass_kg: float = 0.3
+    # Caps on what is sent (link space): above the cap the board's own servo gain is the stiffer.
+    board_k_soft_max_n_mm: float = 0.6
+    board_d_soft_max_n_s_mm: float = 0.05
 
     def refmodel_config(self) -> RefModelConfig:
         return RefModelConfig(self.a, self.b, self.c, self.render_mode, self.render_omega_rad_s, self.render_zeta,
@@ -105,6 +114,10 @@ class ControlConfig:
         require_range(where, "force_ff_gain", self.force_ff_gain, 0.0, 1.0)
         require_range(where, "inertia_comp_kg", self.inertia_comp_kg, 0.0, 10.0)
         require_range(where, "accel_ff_kg", self.accel_ff_kg, 0.0, 10.0)
+        require_range(where, "board_zeta", self.board_zeta, 0.0, 10.0)
+        require_range(where, "board_mass_kg", self.board_mass_kg, 0.0, 10.0)
+        require_range(where, "board_k_soft_max_n_mm", self.board_k_soft_max_n_mm, 1e-4, 40.0)
+        require_range(where, "board_d_soft_max_n_s_mm", self.board_d_soft_max_n_s_mm, 0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -159,6 +172,14 @@ class Cycle:
     force_ff_n: np.ndarray  # (6,)
     saturated: bool  # a link reference was clipped to the soft stroke
     tared: bool  # False: the force estimate still holds the weight; no contact is reported
+    # board mode only (None / NaN otherwise): the set-point's soft direction û (6,) in link space,
+    # its link-space stiffness (N/mm) and damping (N·s/mm); the task direction s (3,, world axes)
+    # and the task stiffness along it (N/mm) they render
+    soft_dir: np.ndarray | None = None
+    k_soft_n_mm: float = math.nan
+    d_soft_n_s_mm: float = math.nan
+    soft_task_dir: np.ndarray | None = None
+    k_soft_task_n_mm: float = math.nan
 
 
 def _vec6(tel, name: str) -> np.ndarray:
@@ -207,6 +228,13 @@ class Pipeline:
         self.tare_attempts: list[str] = []  # why each failed attempt was not rest
         self.tare_refused: str | None = None
         self._nan3 = np.full(3, math.nan)
+        self.board = cc.render_mode == "board"
+        self._board_hold: tuple[np.ndarray, np.ndarray] | None = None  # last contact's (K⁻¹ world, normal platform)
+        self._board_default: tuple[np.ndarray, np.ndarray] | None = None  # the surface under the hand origin
+        if self.board:
+            ref, self._J_rest = self.kin.ik_with_jacobian(self.h_d)
+            self._ref_rest = np.clip(ref, self.ref_lo, self.ref_hi)
+            self._rest_saturated = bool((self._ref_rest != ref).any())
         # compiled kernels for the sensorless cycle (numba; None: the numpy code below)
         self._nb = load_cycle_kernels() if self.kin.compiled else None
         if self._nb is not None:
@@ -239,6 +267,7 @@ class Pipeline:
         self.observer.reset()
         self.ft.reset()
         self.detector.reset()
+        self._board_hold = None
         self._started = h is not None
         self._cycles = 0
         self._rest = None
@@ -350,6 +379,11 @@ class Pipeline:
             k_inv_target = None
             k_target, k_xyz = math.nan, self._nan3
 
+        if self.board:
+            return self._board_cycle(tel, dt_s, h, iters, J, F_e, w_ext, wrench_world, contact, k_inv_target,
+                                     k_target, k_xyz, R, depth,
+                                     realized_stiffness(f_world, delta) if contact is not None else math.nan)
+
         # --- compliance, reference model, set-point
         k_inv_prev = self.compliance.k_inv.copy()
         h_r = self.compliance.update(self._compensated(f_world), k_inv_target, dt_s)
@@ -408,6 +442,86 @@ class Pipeline:
             force_ff = force_ff + (cc.accel_ff_kg * 1e-3) * (J_cmd @ self.refmodel.x[2])
         return force_ff
 
+    def _board_target(self, contact, k_inv_target, R) -> tuple[np.ndarray, np.ndarray]:
+        """The compliance (3×3 mm/N, world) and outward normal (world) the board mode renders: the
+        contact's; without one, the last contact's (the finger comes back where it left); before
+        any contact, the surface under the hand origin (the first crossing of the vertical line
+        through it, coming from above) with the tissue's stiffness there, rank 1 along its normal,
+        so that the finger meets the tissue, not a hard skin, before the contact is detected."""
+        if contact is not None and k_inv_target is not None:
+            self._board_hold = (k_inv_target, np.asarray(contact.normal, dtype=float))
+            return k_inv_target, R @ contact.normal
+        if self._board_hold is not None:
+            k_inv, n_p = self._board_hold
+            return k_inv, R @ n_p
+        if self._board_default is None:
+            hit = None if self.surface is None else self.surface.intersect(np.zeros(3), np.array([0.0, 0.0, -1.0]))
+            if hit is None:
+                self._board_default = (np.zeros(3), np.array([0.0, 0.0, 1.0]))
+            else:
+                self._board_default = (np.asarray(hit[0], dtype=float), np.asarray(hit[1], dtype=float))
+        p0, n0 = self._board_default
+        k_d = max(float(self.tissue.stiffness_at(p0, 0.0, -n0)), self.cfg.stiffness.min_n_per_mm)
+        n_w = R @ n0
+        return np.outer(n_w, n_w) / k_d, n_w
+
+    def _board_cycle(self, tel, dt_s: float, h, iters: int, J, F_e, w_ext, wrench_world, contact, k_inv_target,
+                     k_target: float, k_xyz, R, depth: float, realized: float) -> Cycle:
+        """The board render mode's set-point (control/board.py), the same for the python and the
+        compiled cycle: the link reference is the rest pose IK(H_d), no velocity feed-forward, and
+        the applied K⁻¹ (filtered as in the other modes) gives the soft direction, k_soft, d_soft.
+        Before the tare: no soft direction (the board's plain position servo, as the other modes)."""
+        cc = self.cfg.control
+        comp = self.compliance
+        soft = None
+        ks = ds = kt = math.nan
+        s_task = None
+        if self.tared:
+            target, n_w = self._board_target(contact, k_inv_target, R)
+            if not comp.k_inv.any():
+                comp.k_inv = target.copy()  # the first soft cycle: no ramp from zero compliance (infinite K)
+            elif comp.cfg.k_inv_time_constant_s > 0.0:
+                comp.k_inv = target + comp.alpha_for(dt_s) * (comp.k_inv - target)
+            else:
+                comp.k_inv = target.copy()
+            sk = board.soft_task_direction(comp.k_inv, n_w)
+            if sk is not None:
+                s_task, k_task = sk
+                b = board.task_damping_n_s_mm(k_task, cc.board_mass_kg, cc.board_zeta)
+                soft, ks, ds = board.link_soft_direction(J, s_task, k_task, b)
+                ks = min(ks, cc.board_k_soft_max_n_mm)
+                ds = min(ds, cc.board_d_soft_max_n_s_mm)
+                kt = board.task_stiffness_along(J, soft, ks, s_task)
+        return Cycle(
+            seq=int(getattr(tel, "seq", 0)),
+            t_us=int(getattr(tel, "t_us", 0)),
+            h=h.copy(),
+            fk_iterations=iters,
+            J=J,
+            F_e=F_e,
+            w_ext=w_ext,
+            wrench_world=wrench_world,
+            contact=contact,
+            k_target=k_target,
+            k_xyz=k_xyz.copy(),
+            k_inv=comp.k_inv.copy(),
+            realized_stiffness=realized,
+            depth_mm=depth,
+            h_r=self.h_d.copy(),
+            h_cmd=self.h_d.copy(),
+            hdot_cmd=np.zeros(6),
+            ref_mm=self._ref_rest.copy(),
+            vel_mm_s=np.zeros(6),
+            force_ff_n=self._force_ff(F_e, self._J_rest),
+            saturated=self._rest_saturated,
+            tared=self.tared,
+            soft_dir=soft,
+            k_soft_n_mm=ks,
+            d_soft_n_s_mm=ds,
+            soft_task_dir=s_task,
+            k_soft_task_n_mm=kt,
+        )
+
     def _warm_kernels(self) -> None:
         """Compile (or load from numba's cache) every kernel of the cycle now, with the argument
         types of the cycle: a first compilation inside the 1 kHz loop would stall it for seconds."""
@@ -457,6 +571,9 @@ class Pipeline:
             k_target, k_xyz = math.nan, self._nan3
             realized = math.nan
 
+        if self.board:
+            return self._board_cycle(tel, dt_s, h, iters, J, F_e, w_ext, wrench_world, contact, k_inv_target,
+                                     k_target, k_xyz, R, depth, realized)
         comp = self.compliance
         Q = self._Q
         Q[0] = 0.0 if k_inv_target is None else 1.0

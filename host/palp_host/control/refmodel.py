@@ -41,7 +41,7 @@ import numpy as np
 
 from palp_common.config import ConfigError, require_range
 
-MODES = ("paper", "fast")
+MODES = ("paper", "fast", "board")  # board: no model is stepped (control/board.py)
 OMEGA_GRID_PER_E = 50.0  # scheduled ω is rounded to e^(n/50): steps of 2 %
 
 

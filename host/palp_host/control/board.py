@@ -1,0 +1,97 @@
+"""The board render mode's maths: one soft direction for the board's link servo.
+
+In ``render_mode = "board"`` the host does not move the platform to Δ = K⁻¹f (the admittance of
+the paper and fast modes). It holds the link reference at the rest pose IK(H_d) and tells the
+board, with every SETPOINT6, one unit vector û in link space and a stiffness and damping along
+it; the board's servo holds its own stiff gain kp across û and renders k_soft, d_soft along û
+at its tick rate (no integral along û). The finger then meets the stiffness the moment it is
+over the lump, without the platform having to move first (docs/RENDERING.md, "Board mode").
+
+Pure functions on arrays; units in the names (mm, N, s; link space: mm of piston, N).
+
+The soft task direction s (a translation, world axes) and its stiffness K come from the cycle's
+applied compliance K⁻¹ (3×3, mm/N, the allocator's output through the K⁻¹ filter):
+
+- with the contact normal n (outward, world axes) given: s = K⁻¹n / |K⁻¹n| and
+  K = nᵀK⁻¹n / |K⁻¹n|², the direction the admittance would move the platform under a push along
+  the normal and the stiffness that gives the same displacement. Where n is an eigenvector of
+  K⁻¹ (the normal-aligned allocation, K⁻¹ = nnᵀ/K_d + (I − nnᵀ)/K_t, and eq16 with K_x = K_y =
+  K_z) this is s = n, K = K_d exactly; it is the dominant eigenvector with K = 1/λ_max whenever
+  K_d < K_t. Unlike the dominant eigenvector it stays the normal when K_d > K_t (seed 1's
+  0.5–1.0 N/mm against K_t = 0.5) and it is defined when λ_max is degenerate (eq16's
+  K_x = K_y < K_z makes the whole x–y plane dominant, perpendicular to a push along z);
+- without a normal: the dominant eigenvector and K = 1/λ_max.
+
+s is oriented outward (s·n ≥ 0; without n, s_z ≥ 0, then the first non-zero component > 0) so
+that the same K⁻¹ always gives the same û, bit for bit.
+
+Link space, with J = dℓ/dh at the current pose (as the pipeline uses it): a task displacement
+δ·s is the link displacement δ·u, u = J·[s, 0, 0, 0]. A link-space stiffness k along û = u/|u|
+gives the link force k (ûᵀ δu) û = k δ |u| û, whose task force along s is sᵀJᵀ(k δ |u| û) =
+k |u|² δ. So k_soft = K / |u|² renders K along s, and likewise d_soft = b / |u|² renders the task
+damping b. Across û the board's kp keeps the platform (and its orientation) where it is.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+TINY_MM_N = 1e-12  # a compliance below this (mm/N) is none: no soft direction
+
+
+def soft_task_direction(k_inv_mm_n: np.ndarray, normal_world: np.ndarray | None = None
+                        ) -> tuple[np.ndarray, float] | None:
+    """(s (3,) unit, K N/mm) of the applied compliance ``k_inv_mm_n`` (3×3, symmetric, mm/N), see
+    the module doc; None when the compliance is zero (no soft direction to render)."""
+    C = np.asarray(k_inv_mm_n, dtype=float)
+    if normal_world is not None:
+        n = np.asarray(normal_world, dtype=float)
+        nn = math.sqrt(float(n @ n))
+        if nn > 0.0:
+            n = n / nn
+            v = C @ n
+            vv = float(v @ v)
+            if vv > TINY_MM_N * TINY_MM_N:
+                along = float(n @ v)
+                if along > 0.0:
+                    norm = math.sqrt(vv)
+                    return v / norm, along / vv
+    w, V = np.linalg.eigh(0.5 * (C + C.T))
+    lam = float(w[-1])
+    if not lam > TINY_MM_N:
+        return None
+    s = V[:, -1].copy()
+    ref = None if normal_world is None else float(s @ np.asarray(normal_world, dtype=float))
+    if ref is None or ref == 0.0:
+        nz = np.flatnonzero(s)
+        ref = float(s[2]) if s[2] != 0.0 else float(s[nz[0]])
+    if ref < 0.0:
+        s = -s
+    return s, 1.0 / lam
+
+
+def task_damping_n_s_mm(k_n_mm: float, mass_kg: float, zeta: float) -> float:
+    """b = 2ζ√(K m) (N·s/mm) for a task stiffness K (N/mm) and a mass m (kg): ζ of the
+    mass-spring the finger meets along s (K in N/m is 1e3 K; b in N·s/m is 1e3 times N·s/mm)."""
+    return 2.0 * zeta * math.sqrt(1e3 * k_n_mm * mass_kg) * 1e-3
+
+
+def link_soft_direction(J: np.ndarray, s: np.ndarray, k_task_n_mm: float, b_task_n_s_mm: float
+                        ) -> tuple[np.ndarray, float, float]:
+    """(û (6,), k_soft N/mm, d_soft N·s/mm) in link space for the task direction s (3,), stiffness
+    K and damping b along it, with J (6×6, dℓ/dh) at the current pose: u = J·[s, 0, 0, 0],
+    û = u/|u|, k_soft = K/|u|², d_soft = b/|u|²."""
+    Jt = np.asarray(J, dtype=float)[:, :3]
+    u = Jt @ np.asarray(s, dtype=float)
+    uu = float(u @ u)
+    if not uu > 0.0:
+        raise ValueError("soft direction: J·s is zero (a singular pose)")
+    return u / math.sqrt(uu), k_task_n_mm / uu, b_task_n_s_mm / uu
+
+
+def task_stiffness_along(J: np.ndarray, u_hat: np.ndarray, k_soft_n_mm: float, s: np.ndarray) -> float:
+    """The task stiffness (N/mm) along s of a link-space stiffness k_soft along û alone (the
+    board's kp across û infinitely stiff): k_soft (ûᵀJ[s, 0])², the inverse of link_soft_direction."""
+    a = float(np.asarray(u_hat, dtype=float) @ (np.asarray(J, dtype=float)[:, :3] @ np.asarray(s, dtype=float)))
+    return k_soft_n_mm * a * a

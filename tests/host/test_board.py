@@ -1,0 +1,195 @@
+"""The board render mode: the soft-direction maths (control/board.py) and the cycle with it,
+closed around an ideal board whose servo is a spring along û and rigid across it (no plant)."""
+import math
+
+import numpy as np
+import pytest
+
+from palp_common.config import ConfigError, from_dict
+from palp_host.control import board
+from palp_host.control.pipeline import PipelineConfig
+
+from .test_pipeline import TOP, IdealRig, make, tared, uniform
+
+
+def board_table(k, **control):
+    t = uniform(k)
+    t["control"] = {"render_mode": "board", **control}
+    return t
+
+
+class IdealBoard(IdealRig):
+    """The board's servo, overdamped: ℓ approaches ℓ_ref + û (ûᵀ J⁻ᵀ w)/k_soft with a 0.2 s time
+    constant, the static balance of a link spring k_soft along û (infinitely stiff across it)
+    against the operator's wrench w (a jump in one cycle would read as a velocity spike in the
+    observer)."""
+
+    ALPHA = 0.005
+
+    def run(self, steps, pushing=True, with_wrench=False):
+        for _ in range(steps):
+            c = self.pipe.step(self.telemetry(pushing, with_wrench), 1e-3)
+            goal = c.ref_mm.copy()
+            if c.soft_dir is not None:
+                J = self.kin.jacobian(self.h)
+                F_op = np.linalg.solve(J.T, self.wrench(pushing))
+                goal = c.ref_mm + c.soft_dir * (float(c.soft_dir @ F_op) / c.k_soft_n_mm)
+            self.ell = self.ell + self.ALPHA * (goal - self.ell)
+        return c
+
+
+def normal_k_inv(n, k_d, k_t=0.5):
+    n = np.asarray(n, float) / np.linalg.norm(n)
+    P = np.outer(n, n)
+    return P / k_d + (np.eye(3) - P) / k_t
+
+
+def test_normal_aligned_compliance_gives_the_normal_and_k_d_with_or_without_the_normal():
+    n = np.array([0.3, -0.2, 0.9])
+    n /= np.linalg.norm(n)
+    for given in (n, None):
+        s, k = board.soft_task_direction(normal_k_inv(n, 0.05), given)
+        np.testing.assert_allclose(s, n, atol=1e-12)
+        assert k == pytest.approx(0.05, rel=1e-12)
+
+
+def test_without_a_normal_it_is_the_dominant_eigenvector_and_one_over_lambda_max():
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(3, 3))
+    C = A @ A.T + 0.1 * np.eye(3)
+    w, V = np.linalg.eigh(C)
+    s, k = board.soft_task_direction(C)
+    assert abs(float(s @ V[:, -1])) == pytest.approx(1.0, abs=1e-12)
+    assert k == pytest.approx(1.0 / w[-1], rel=1e-12)
+
+
+def test_a_stiff_normal_beyond_the_tangential_stiffness_stays_the_normal():
+    n = np.array([-0.47, 0.0, 0.88])
+    s, k = board.soft_task_direction(normal_k_inv(n, 1.0, k_t=0.5), n)  # λ_max is tangential here
+    np.testing.assert_allclose(s, n / np.linalg.norm(n), atol=1e-12)
+    assert k == pytest.approx(1.0, rel=1e-12)
+
+
+def test_a_degenerate_eq16_compliance_moves_as_the_admittance_would_under_a_normal_push():
+    C = np.diag([2.0, 2.0, 1.07])  # K_x = K_y = 0.5, K_z = 0.935 N/mm: the x–y plane is dominant
+    n = np.array([-0.47, 0.0, 0.88])
+    n /= np.linalg.norm(n)
+    s, k = board.soft_task_direction(C, n)
+    v = C @ n
+    np.testing.assert_allclose(s, v / np.linalg.norm(v), atol=1e-12)
+    # the displacement along s under a unit push along n is the admittance's C·n
+    assert (s @ n) / k == pytest.approx(np.linalg.norm(v), rel=1e-12)
+
+
+def test_zero_compliance_has_no_soft_direction():
+    assert board.soft_task_direction(np.zeros((3, 3)), np.array([0.0, 0.0, 1.0])) is None
+    assert board.soft_task_direction(np.zeros((3, 3))) is None
+
+
+def test_link_space_stiffness_renders_k_along_s(rig):
+    pipe = make(rig)
+    J = pipe.kin.jacobian(np.array([1.0, -2.0, -5.0, 0.01, 0.0, 0.02]))
+    s = np.array([0.2, 0.1, 0.97])
+    s /= np.linalg.norm(s)
+    u_hat, ks, ds = board.link_soft_direction(J, s, 0.15, 0.01)
+    assert np.linalg.norm(u_hat) == pytest.approx(1.0, rel=1e-12)
+    assert board.task_stiffness_along(J, u_hat, ks, s) == pytest.approx(0.15, rel=1e-12)
+    assert ds / ks == pytest.approx(0.01 / 0.15, rel=1e-12)
+
+
+def test_task_damping_is_twice_zeta_root_k_m():
+    # 0.03 N/mm = 30 N/m, 0.3 kg: 2·√9 = 6 N·s/m = 0.006 N·s/mm
+    assert board.task_damping_n_s_mm(0.03, 0.3, 1.0) == pytest.approx(0.006, rel=1e-12)
+
+
+def test_board_mode_holds_the_rest_pose_and_sends_no_velocity(rig):
+    pipe = make(rig, board_table(0.05))
+    m = tared(pipe, IdealBoard(pipe, TOP, [0.0, 0.0, -0.5]))
+    c = m.run(300)
+    rest = pipe.kin.ik(pipe.h_d)
+    np.testing.assert_allclose(c.ref_mm, rest, atol=1e-9)
+    assert not c.vel_mm_s.any() and not c.hdot_cmd.any()
+    np.testing.assert_array_equal(c.h_cmd, pipe.h_d)
+    np.testing.assert_array_equal(c.h_r, pipe.h_d)
+
+
+def test_board_mode_renders_the_target_stiffness_along_the_normal(rig):
+    pipe = make(rig, board_table(0.05))
+    m = tared(pipe, IdealBoard(pipe, TOP, [0.0, 0.0, -0.5]))
+    c = m.run(2500)
+    assert c.contact is not None
+    np.testing.assert_allclose(c.soft_task_dir, [0.0, 0.0, 1.0], atol=1e-3)
+    assert c.k_soft_task_n_mm == pytest.approx(0.05, rel=1e-3)
+    # û from J at the current pose linearises IK over the 10 mm the platform moved: 3 % here
+    assert c.realized_stiffness == pytest.approx(0.05, rel=0.04)
+    assert c.h[2] == pytest.approx(-0.5 / 0.05, rel=0.04)
+
+
+def test_before_the_tare_the_board_servo_is_plain_position_control(rig):
+    pipe = make(rig, {**board_table(0.05), "auto_tare_after_cycles": 0})
+    c = IdealBoard(pipe, TOP, [0.0, 0.0, -0.5]).run(20, pushing=False)
+    assert c.soft_dir is None and math.isnan(c.k_soft_n_mm)
+
+
+def test_before_any_contact_the_display_is_soft_along_the_normal_under_the_hand_origin(rig):
+    pipe = make(rig, board_table(0.05))
+    m = tared(pipe, IdealBoard(pipe, TOP, [0.0, 0.0, -0.5]))
+    c = m.run(5, pushing=False)
+    assert c.contact is None
+    np.testing.assert_allclose(c.soft_task_dir, [0.0, 0.0, 1.0], atol=1e-9)
+    assert c.k_soft_task_n_mm == pytest.approx(0.05, rel=1e-9)
+
+
+def test_after_the_contact_ends_the_last_contacts_direction_and_stiffness_hold(rig):
+    side = np.array([30.0, 0.0, math.sqrt(85.4**2 - 30.0**2)])
+    pipe = make(rig, board_table(0.08))
+    m = tared(pipe, IdealBoard(pipe, side, -0.5 * side / np.linalg.norm(side)))
+    on = m.run(2500)
+    assert on.contact is not None
+    f0 = m.force.copy()
+    for i in range(1000):  # a slow release: the ideal rig's quasi-static pressures fool the observer's
+        m.force = f0 * (1.0 - i / 1000.0)  # inertia term when the platform jumps
+        off = m.run(1)
+    assert off.contact is None
+    np.testing.assert_allclose(off.soft_task_dir, on.soft_task_dir, atol=0.02)  # the point moved in the release
+    assert off.k_soft_task_n_mm == pytest.approx(0.08, rel=0.02)
+    assert off.soft_task_dir[0] > 0.3  # the side's normal, not the top's
+
+
+def test_k_soft_is_capped(rig):
+    pipe = make(rig, board_table(5.0, board_k_soft_max_n_mm=0.3))
+    m = tared(pipe, IdealBoard(pipe, TOP, [0.0, 0.0, -0.5]))
+    c = m.run(200)
+    assert c.k_soft_n_mm == 0.3
+    assert c.k_soft_task_n_mm < 5.0
+
+
+def trace(rig, monkeypatch, kernel):
+    monkeypatch.setenv("PALP_HOST_KERNEL", kernel)
+    pipe = make(rig, board_table(0.05))
+    m = tared(pipe, IdealBoard(pipe, TOP, [0.1, 0.0, -0.5]))
+    out = []
+    for _ in range(200):
+        c = m.run(1)
+        sd = np.zeros(6) if c.soft_dir is None else c.soft_dir
+        out.append(np.concatenate((c.h, c.ref_mm, c.force_ff_n, sd, [c.k_soft_n_mm, c.d_soft_n_s_mm], c.k_inv.ravel())))
+    return np.array(out)
+
+
+def test_board_mode_numba_cycle_agrees_with_the_python_one(rig, monkeypatch):
+    pytest.importorskip("numba")
+    a = trace(rig, monkeypatch, "python")
+    b = trace(rig, monkeypatch, "numba")
+    assert np.isfinite(a).all()
+    assert np.abs(b - a).max() <= 1e-9 * np.abs(a).max()  # summation order in the observer only
+
+
+def test_board_mode_cycles_are_bit_identical_run_to_run(rig, monkeypatch):
+    assert trace(rig, monkeypatch, "auto").tobytes() == trace(rig, monkeypatch, "auto").tobytes()
+
+
+@pytest.mark.parametrize("key, value", [("board_zeta", -1.0), ("board_mass_kg", 20.0),
+                                        ("board_k_soft_max_n_mm", 0.0), ("board_d_soft_max_n_s_mm", 2.0)])
+def test_bad_board_keys_are_named(key, value):
+    with pytest.raises(ConfigError, match=f"pipeline.control.*{key}"):
+        from_dict(PipelineConfig, {"control": {"render_mode": "board", key: value}}, "pipeline")
