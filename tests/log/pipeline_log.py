@@ -46,7 +46,8 @@ def write_pipeline_log(folder: Path, n: int = 300, tare_at: int = 50, scenario_t
             cyc = pipeline.step(tel, 1.0 / scenario.session.rate_hz)
             log.write(topics.TELEMETRY, t, topics.telemetry_record(tel))
             log.write(topics.SETPOINT, t, topics.setpoint_record(SimpleNamespace(
-                seq=i + 1, mode=1, ref=cyc.ref_mm, vel_mm_s=cyc.vel_mm_s, force_ff_n=cyc.force_ff_n, flags=0)))
+                seq=i + 1, mode=1, ref=cyc.ref_mm, vel_mm_s=cyc.vel_mm_s, force_ff_n=cyc.force_ff_n, flags=0,
+                soft_dir=cyc.soft_dir, k_soft_n_mm=cyc.k_soft_n_mm, d_soft_n_s_mm=cyc.d_soft_n_s_mm)))
             for topic, rec in topics.cycle_records(cyc):
                 log.write(topic, t, rec)
             auto = pipeline.cfg.auto_tare_after_cycles > 0

@@ -225,3 +225,15 @@ def test_the_protocols_own_frames_build_valid_records():
     sp = frames.Setpoint(seq=4, mode=1, ref=np.full(6, 25.0), vel_mm_s=np.zeros(6), force_ff_n=np.zeros(6))
     assert _valid(topics.TELEMETRY, topics.telemetry_record(tel)) == []
     assert _valid(topics.SETPOINT, topics.setpoint_record(sp)) == []
+
+
+def test_a_board_mode_setpoint_carries_its_soft_direction_and_the_others_do_not():
+    from types import SimpleNamespace
+    base = dict(seq=4, mode=1, ref=np.full(6, 25.0), vel_mm_s=np.zeros(6), force_ff_n=np.zeros(6), flags=0)
+    plain = topics.setpoint_record(SimpleNamespace(**base, soft_dir=None, k_soft_n_mm=float("nan"),
+                                                   d_soft_n_s_mm=float("nan")))
+    assert "soft_dir" not in plain and "k_soft_n_mm" not in plain
+    u = np.array([0.4, 0.4, 0.4, 0.4, 0.4, np.sqrt(0.2)])
+    rec = topics.setpoint_record(SimpleNamespace(**base, soft_dir=u, k_soft_n_mm=0.01, d_soft_n_s_mm=0.002))
+    assert rec["soft_dir"] == u.tolist() and rec["k_soft_n_mm"] == 0.01 and rec["d_soft_n_s_mm"] == 0.002
+    assert _valid(topics.SETPOINT, rec) == []

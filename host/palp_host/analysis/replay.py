@@ -291,7 +291,8 @@ def _cycle_records(cycle, old_setpoint: dict | None, sp_seq: int) -> dict:
     new[topics.SETPOINT] = topics.setpoint_record(SimpleNamespace(
         seq=old["seq"] if old else sp_seq, mode=old["mode"] if old else 1,
         ref_mm=cycle.ref_mm, vel_mm_s=cycle.vel_mm_s, force_ff_n=cycle.force_ff_n,
-        flags=old["flags"] if old else 0))
+        flags=old["flags"] if old else 0, soft_dir=getattr(cycle, "soft_dir", None),
+        k_soft_n_mm=getattr(cycle, "k_soft_n_mm", None), d_soft_n_s_mm=getattr(cycle, "d_soft_n_s_mm", None)))
     return new
 
 

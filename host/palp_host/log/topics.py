@@ -132,7 +132,11 @@ TOPICS: dict[str, Topic] = {
             "vel_mm_s": _vec(6, "velocity feed-forward, mm/s"),
             "force_ff_n": _vec(6, "force feed-forward, N"),
             "flags": _INT,
-        })),
+            "soft_dir": _vec(6, "board render mode: the servo's soft direction, unit vector in link space "
+                                "(absent: none)"),
+            "k_soft_n_mm": {"type": "number", "description": "link-space stiffness along soft_dir, N/mm"},
+            "d_soft_n_s_mm": {"type": "number", "description": "link-space damping along soft_dir, N s/mm"},
+        }, required=sorted(["seq", "mode", "ref_mm", "vel_mm_s", "force_ff_n", "flags"]))),
         Topic("/host/observer", "palp.Observer", _obj("palp.Observer", "disturbance observer estimates", {
             "f_e_n": _vec(6, "per-link external load F_e, N (positive compresses the link)"),
             "w_ext": _vec(6, "external wrench -J^T F_e: force (N, world axes), generalised torque (N mm/rad)"),
@@ -363,8 +367,9 @@ def telemetry_record(tel: Any, flag_names: Mapping[int, str] | None = None) -> d
 
 
 def setpoint_record(sp: Any) -> dict:
-    """``/host/setpoint`` from the set-point the host sent."""
-    return {
+    """``/host/setpoint`` from the set-point the host sent (with the board render mode's soft
+    direction, k_soft and d_soft when it carries one)."""
+    rec = {
         "seq": int(sp.seq),
         "mode": int(sp.mode),
         "ref_mm": _floats(_get(sp, "ref_mm", "ref"), 6),
@@ -372,6 +377,12 @@ def setpoint_record(sp: Any) -> dict:
         "force_ff_n": _floats(sp.force_ff_n, 6),
         "flags": int(getattr(sp, "flags", 0) or 0),
     }
+    soft = getattr(sp, "soft_dir", None)
+    if soft is not None:  # board render mode only: the other modes' records stay as they were
+        rec["soft_dir"] = _floats(soft, 6)
+        rec["k_soft_n_mm"] = _f(sp.k_soft_n_mm)
+        rec["d_soft_n_s_mm"] = _f(sp.d_soft_n_s_mm)
+    return rec
 
 
 def observer_record(cycle: Any) -> dict:

@@ -415,8 +415,14 @@ class Session:
         t0 = self.clock()
         cycle = self.pipeline.step(tel, self.period_s)
         self.setpoint_seq = (self.setpoint_seq + 1) & 0xFFFF
-        sp = frames.Setpoint(seq=self.setpoint_seq, mode=frames.MODE_POSITION, ref=cycle.ref_mm,
-                             vel_mm_s=cycle.vel_mm_s, force_ff_n=cycle.force_ff_n, flags=0)
+        if cycle.soft_dir is None:
+            sp = frames.Setpoint(seq=self.setpoint_seq, mode=frames.MODE_POSITION, ref=cycle.ref_mm,
+                                 vel_mm_s=cycle.vel_mm_s, force_ff_n=cycle.force_ff_n, flags=0)
+        else:  # board render mode: the servo's soft direction (CAN FD only, checked at set-up)
+            sp = frames.Setpoint(seq=self.setpoint_seq, mode=frames.MODE_POSITION, ref=cycle.ref_mm,
+                                 vel_mm_s=cycle.vel_mm_s, force_ff_n=cycle.force_ff_n, flags=0,
+                                 soft_dir=cycle.soft_dir, k_soft_n_mm=cycle.k_soft_n_mm,
+                                 d_soft_n_s_mm=cycle.d_soft_n_s_mm)
         self.transport.send_setpoint(sp)
         late = self.stats.cycle(self.clock() - t0)
         self._last_tel, self._last_cycle = tel, cycle

@@ -125,7 +125,17 @@ class Scenario:
     def with_session(self, **changes) -> Scenario:
         """A copy with some [session] values replaced (command-line overrides), re-validated."""
         table = dataclasses.asdict(self.session) | changes
-        return dataclasses.replace(self, session=from_dict(SessionConfig, table, "session"))
+        out = dataclasses.replace(self, session=from_dict(SessionConfig, table, "session"))
+        check_render_transport(out.pipeline, out.session)
+        return out
+
+
+def check_render_transport(pipeline, session) -> None:
+    """The board render mode's soft direction rides only in the CAN FD SETPOINT6: refuse it on
+    classic CAN (ConfigError naming the key)."""
+    if getattr(pipeline.control, "render_mode", None) == "board" and not session.fd:
+        raise ConfigError('control.render_mode: "board" needs CAN FD (session.fd = true): classic CAN\'s '
+                          "per-link set-points cannot carry the soft direction; use another render mode or --fd")
 
 
 _OWN_KEYS = {"name", "description", "session", "model", "plant", "finger", "faults", "calibration"}
@@ -197,6 +207,7 @@ def load_scenario(source: str | Path | None = None, *, text: str | None = None) 
             source_text=text,
         )
         _ = scenario.mesh_path  # a missing mesh is an error now, not mid-session
+        check_render_transport(pipeline, session)
     except ConfigError as exc:
         raise ConfigError(f"{label}: {exc}") from None
     return scenario
