@@ -206,3 +206,16 @@ def test_true_realized_stiffness_is_true_force_over_true_displacement():
     s = _series()
     k = true_realized_stiffness(s, true_home(s, [0.0, 0.0, 0.0])["home_mm"])
     assert np.all(np.isnan(k[:500])) and np.allclose(k[500:], 0.05)
+
+
+def test_minus_3db_search_does_not_pass_over_a_failed_fit():
+    f, g = [0.5, 1.0, 2.0, 3.0], [0.95, float("nan"), 0.5, 0.9]
+    assert math.isnan(metrics.minus_3db_frequency(f, g))
+    assert not metrics.gains_measured(g)
+    assert math.isnan(metrics.minus_3db_frequency([0.5, 2.0, 3.0], [0.9, float("nan"), 0.8]))
+
+
+def test_a_nan_after_the_crossing_does_not_hide_it():
+    assert metrics.minus_3db_frequency([1.0, 10.0, 20.0], [1.0, 0.5, float("nan")]) == pytest.approx(
+        metrics.minus_3db_frequency([1.0, 10.0], [1.0, 0.5]))
+    assert metrics.gains_measured([1.0, 0.9])

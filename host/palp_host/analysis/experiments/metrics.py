@@ -138,12 +138,16 @@ def wrap_phase(p: float) -> float:
 
 def minus_3db_frequency(freqs_hz, gains) -> float:
     """First frequency where the gain falls below 1/√2 (log-linear interpolation between the
-    measured points); NaN when it never does within the range."""
+    measured points); NaN when it never does within the range, and NaN when a gain up to the
+    crossing is NaN (a failed fit): the search cannot pass over a point it did not measure
+    (``gains_measured`` tells the two NaNs apart)."""
     f, g = np.asarray(freqs_hz, float), np.asarray(gains, float)
     order = np.argsort(f)
     f, g = f[order], g[order]
     lim = 1.0 / math.sqrt(2.0)
     for i in range(len(f)):
+        if not math.isfinite(g[i]):
+            return math.nan
         if g[i] < lim:
             if i == 0:
                 return float(f[0])
@@ -151,6 +155,12 @@ def minus_3db_frequency(freqs_hz, gains) -> float:
             frac = (g[i - 1] - lim) / (g[i - 1] - g[i])
             return float(math.exp(lf0 + frac * (lf1 - lf0)))
     return math.nan
+
+
+def gains_measured(gains) -> bool:
+    """Every gain is a number (no failed fit): only then does a NaN −3 dB frequency mean that
+    the gain never fell below 1/√2."""
+    return bool(np.all(np.isfinite(np.asarray(gains, float)))) and len(gains) > 0
 
 
 def steady_value(x: np.ndarray) -> dict:

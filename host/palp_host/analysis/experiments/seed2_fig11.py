@@ -198,12 +198,21 @@ def run(out: Path, quick: bool) -> dict:
                             paper="almost the reference", target=f"≤ {TARGET_ERR_PCT:g} %",
                             met=at05["error_pct"] <= TARGET_ERR_PCT, why=why))
         g_top = res[-1]["gain"] if res else math.nan
-        ok3 = (math.isfinite(f3) and f3 >= TARGET_F3DB_HZ) or (not math.isfinite(f3) and g_top >= 1 / math.sqrt(2))
+        measured = metrics.gains_measured([r["gain"] for r in res])
+        ok3 = (math.isfinite(f3) and f3 >= TARGET_F3DB_HZ) or (
+            not math.isfinite(f3) and measured and g_top >= 1 / math.sqrt(2))
+        if math.isfinite(f3):
+            f3_txt = f3
+        elif measured:
+            f3_txt = f"> {f_max:g}"
+        else:
+            bad = [r["f_hz"] for r in res if not math.isfinite(r["gain"])]
+            f3_txt = f"not measured (the fit at {min(bad):g} Hz failed)" if bad else "not measured"
         comp = summaries[RUNS.index((sensing, mode))].get("compute") or {}
         rows.append(row(f"{sensing}, {mode}: telemetry in → set-point out, median / p99",
                         f"{comp.get('median_us', float('nan')):.0f} / {comp.get('p99_us', float('nan')):.0f}", "µs",
                         target="report"))
-        rows.append(row(f"{sensing}, {mode}: −3 dB frequency", f3 if math.isfinite(f3) else f"> {f_max:g}", "Hz",
+        rows.append(row(f"{sensing}, {mode}: −3 dB frequency", f3_txt, "Hz",
                         paper="≈ 0.5 (stated)", target=f"≥ {TARGET_F3DB_HZ:g} Hz", met=ok3,
                         why=_why_3db(runs[(sensing, mode)][2], mode)))
     return result(EXPERIMENT, quick=quick, rows=rows, metrics={"runs": per_run, "force_n": FORCE_N},
