@@ -3,18 +3,24 @@
 ``paper`` is seed 1's Eq. 5 G_r (A = 38, B = 410, C = 1400), the host's default. ``fast`` is the
 scheduled second-order model of docs/RENDERING.md with its feed-forward terms. The numbers of
 the fast preset come from the Z-width experiment (``zwidth``): the lightest virtual mass whose
-whole stiffness range held without a sustained oscillation on both rigs.
+whole stiffness range held without a sustained oscillation on both rigs. ``board`` is the
+board-side impedance (control/board.py): the board's servo renders the stiffness along one soft
+link direction; its damping ζ and mass and the cap on k_soft come from the Z-width too.
 """
 from __future__ import annotations
 
 import numpy as np
 
-MODES = ("paper", "fast")
+MODES = ("paper", "fast", "board")
 
 FAST_OMEGA_MAX_RAD_S = 80.0
 FAST_MASS_KG = 0.3
 FAST_ZETA = 1.0
 FAST_K_INV_TIME_CONSTANT_S = 0.005
+BOARD_ZETA = 1.0
+BOARD_MASS_KG = 0.3
+BOARD_K_SOFT_MAX_N_MM = 0.6
+BOARD_K_INV_TIME_CONSTANT_S = 0.005
 MODEL_MASS_KG = 0.13
 """Seed 2's breast model, which rides above the F/T sensor: the F/T reading carries its inertia."""
 
@@ -25,6 +31,8 @@ def control_table(mode: str, ft_model_mass_kg: float = 0.0, zeta: float = FAST_Z
     F/T sensor (its inertia is compensated in the fast mode)."""
     if mode == "paper":
         return "[control]\nrender_mode = \"paper\"\n"
+    if mode == "board":
+        return board_table()
     if mode != "fast":
         raise ValueError(f"render mode {mode!r} is not one of {', '.join(MODES)}")
     return f"""[control]
@@ -35,6 +43,23 @@ render_zeta = {zeta}
 k_inv_time_constant_s = {FAST_K_INV_TIME_CONSTANT_S}
 inertia_comp_kg = {ft_model_mass_kg}
 """
+
+
+def board_table(zeta: float = BOARD_ZETA, mass_kg: float = BOARD_MASS_KG,
+                k_soft_max_n_mm: float = BOARD_K_SOFT_MAX_N_MM) -> str:
+    """The board mode's ``[control]`` table: the damping along the soft direction b = 2ζ√(K m)
+    and the cap on the link-space k_soft (the F/T rig's model inertia is not compensated: the
+    finger feels the moving mass in an impedance display)."""
+    return f"""[control]
+render_mode = "board"
+board_zeta = {zeta}
+board_mass_kg = {mass_kg}
+board_k_soft_max_n_mm = {k_soft_max_n_mm}
+k_inv_time_constant_s = {BOARD_K_INV_TIME_CONSTANT_S}
+"""
+
+
+MODE_COLOURS = {"paper": "C0", "fast": "C3", "board": "C2"}
 
 
 def uniform_press(top_mm, k_n_per_mm: float, force_n: float, ramp_s: float, hold_s: float) -> str:

@@ -3,8 +3,8 @@ K_max 1.0, K_min 0.5 N/mm, s_p 200. Metrics: realized vs model stiffness error, 
 the lag.
 
 The realized stiffness is taken from the plant's ground truth (the finger's true force over the
-platform's true displacement), for both render modes (paper G_r and fast, docs/RENDERING.md) and
-both sensings: sensorless (the paper's rig) and F/T (the same rig with the sensor fitted under
+platform's true displacement), for the three render modes (paper G_r, fast and board,
+docs/RENDERING.md) and both sensings: sensorless (the paper's rig) and F/T (the same rig with the sensor fitted under
 the shell). The lag is searched over ``LAG_WINDOW_S``, far wider than any lag found, and a lag at
 the window's edge is reported as such rather than as a number.
 """
@@ -29,7 +29,8 @@ TRIP = Trip("seed 1 Fig. 11: round trip across Eq. 17's peak", (-40.0, 0.0, 75.5
 LAG_WINDOW_S = 2.0
 TARGET_PEAK_N_PER_MM = 0.9
 TARGET_LAG_S = 0.1
-RUNS = (("sensorless", "paper"), ("sensorless", "fast"), ("ft", "paper"), ("ft", "fast"))
+RUNS = (("sensorless", "paper"), ("sensorless", "fast"), ("sensorless", "board"), ("ft", "paper"), ("ft", "fast"),
+        ("ft", "board"))
 
 
 def scenario_for(quick: bool, sensing: str, mode: str) -> str:
@@ -72,9 +73,9 @@ def run_one(out: Path, quick: bool, sensing: str, mode: str) -> dict:
 
 def run(out: Path, quick: bool) -> dict:
     runs = {key: run_one(out, quick, *key) for key in RUNS}
-    r0 = runs[("sensorless", "fast")]
+    r0 = runs[("sensorless", "board")]
     fig = draw(TRIP, r0["series"], r0["sel"], r0["k_model"], r0["k_true"], r0["k_smooth"], out, "seed1-fig11",
-               "Fig. 11 (seed 1): compliance display, K 0.5–1.0 N/mm, sensorless, fast render mode (plant truth)",
+               "Fig. 11 (seed 1): compliance display, K 0.5–1.0 N/mm, sensorless, board render mode (plant truth)",
                k_label="realized, plant truth")
     rows = []
     for (sensing, mode), r in runs.items():
@@ -100,7 +101,8 @@ def run(out: Path, quick: bool) -> dict:
                   notes=["Model = Eq. 17 at the plant's true contact point; realized = the plant's true finger "
                          "force over the platform's true displacement; samples with the true force ≥ 0.6 N and a "
                          "detected contact (press ramps excluded).",
-                         "paper = Eq. 5's G_r; fast = the scheduled second-order model (docs/RENDERING.md); "
+                         "paper = Eq. 5's G_r; fast = the scheduled second-order model; board = the board's "
+                         "servo soft along one link direction (docs/RENDERING.md); "
                          "plant noise on, default (non-nominal) rig unit, calibrated by the default [calibration] mode = \"auto\"."])
 
 

@@ -8,8 +8,9 @@ ratio and phase of the realized stiffness |f|/|Δ| against K_d, both fitted at f
 frequency; the amplitude error at 0.5 Hz (target ≤ 10 %).
 
 Realized stiffness from the plant's ground truth (the finger's true force over the platform's
-true displacement), for both render modes (paper G_r and fast, docs/RENDERING.md) and both
-sensings (F/T and sensorless) on the same scripts: four sessions.
+true displacement), for the three render modes (paper G_r, fast and board, docs/RENDERING.md) and
+both sensings (F/T and sensorless) on the same scripts: six sessions. Each session also gives the
+stiffness the finger meets at the touch, before the host detects the contact (``touch``).
 """
 from __future__ import annotations
 
@@ -29,7 +30,8 @@ FULL_PLAN = ((0.1, 1), (0.25, 2), (0.5, 3), (1.0, 3), (2.0, 4), (3.0, 6))
 QUICK_PLAN = ((0.5, 2), (2.0, 3))
 TARGET_ERR_PCT = 10.0
 TARGET_F3DB_HZ = 2.0
-RUNS = (("ft", "paper"), ("ft", "fast"), ("sensorless", "paper"), ("sensorless", "fast"))
+RUNS = (("ft", "paper"), ("ft", "fast"), ("ft", "board"), ("sensorless", "paper"), ("sensorless", "fast"),
+        ("sensorless", "board"))
 
 
 def plan_times(plan) -> list[tuple[float, float, float]]:
@@ -130,7 +132,7 @@ def draw(runs: dict, plan_t, out: Path) -> str:
             tt = s.t_s[sel] - t_tare - a
             if mode == "paper":
                 ax.plot(tt, s.k_target[sel], "k-", lw=1.2, label="reference K_d")
-            ax.plot(tt, k_true[sel], "C3-" if mode == "fast" else "C0-", lw=0.8, label=f"realized (truth), {mode}")
+            ax.plot(tt, k_true[sel], rendering.MODE_COLOURS[mode] + "-", lw=0.8, label=f"realized (truth), {mode}")
         ax.set_ylim(0, 0.22)
         ax.set_title(f"{f:g} Hz, F/T", fontsize=10)
         ax.set_xlabel("time [s]")
@@ -140,7 +142,7 @@ def draw(runs: dict, plan_t, out: Path) -> str:
     axg, axp = fig.add_subplot(2, 2, 3), fig.add_subplot(2, 2, 4)
     for (sensing, mode), (_, _, res) in runs.items():
         f = [r["f_hz"] for r in res]
-        style = ("C3" if mode == "fast" else "C0") + ("o-" if sensing == "ft" else "s--")
+        style = rendering.MODE_COLOURS[mode] + ("o-" if sensing == "ft" else "s--")
         axg.semilogx(f, [20 * math.log10(r["gain"]) if r["gain"] and r["gain"] > 0 else math.nan for r in res],
                      style, label=f"{sensing}, {mode}")
         axp.semilogx(f, [r["phase_deg"] for r in res], style, label=f"{sensing}, {mode}")
@@ -158,11 +160,25 @@ def draw(runs: dict, plan_t, out: Path) -> str:
     return common.save_figure(fig, out / "seed2-fig11.png")
 
 
+def touch(s: common.Series, home_mm: np.ndarray) -> dict:
+    """What the finger met before the host saw it: at the first cycle the host reports the contact,
+    the plant's true force, displacement from the true home and their ratio (N, mm, N/mm)."""
+    i = np.flatnonzero(s.in_contact)
+    if i.size == 0:
+        return {"force_n": math.nan, "displacement_mm": math.nan, "k_true_n_per_mm": math.nan}
+    i = int(i[0])
+    f = float(np.linalg.norm(np.nan_to_num(s.true_force_n[i])))
+    d = float(np.linalg.norm(s.true_h[i, :3] - np.asarray(home_mm)[:3]))
+    return {"force_n": f, "displacement_mm": d, "k_true_n_per_mm": f / d if d > 0 else math.nan}
+
+
 def run_one(plan_t, sensing: str, mode: str, out: Path):
     log = out / f"seed2-fig11-{sensing}-{mode}.mcap"
     summary = common.run_scenario(scenario(plan_t, sensing, mode), log, make_schedule(plan_t))
     s = common.read_series(log)
-    k_true = rendering.truth_stiffness(s.true_force_n, s.true_h, rendering.true_home_mm(s, log))
+    home = rendering.true_home_mm(s, log)
+    k_true = rendering.truth_stiffness(s.true_force_n, s.true_h, home)
+    summary["touch"] = touch(s, home)
     return summary, log, s, k_true, analyse(s, plan_t, k_realized=k_true)
 
 
@@ -175,7 +191,7 @@ def run(out: Path, quick: bool) -> dict:
         summaries.append(summary)
         logs.append(str(log))
         f3 = metrics.minus_3db_frequency([r["f_hz"] for r in res], [r["gain"] for r in res])
-        per_run[f"{sensing}/{mode}"] = {"per_frequency": res, "minus_3db_hz": f3}
+        per_run[f"{sensing}/{mode}"] = {"per_frequency": res, "minus_3db_hz": f3, "touch": summary["touch"]}
     fig = draw(runs, plan_t, out)
     gr = metrics.gr_frequency_response(0.5)
     rows = []
@@ -193,7 +209,8 @@ def run(out: Path, quick: bool) -> dict:
                    f"{at05['phase_deg']:.0f}° at 0.5 Hz" + (
                        f"; G_r (Eq. 5) alone gives {gr['gain']:.2f} / {gr['phase_deg']:.0f}° there, and the "
                        "display can't change stiffness faster than its ω_n = 8 rad/s" if mode == "paper" else
-                       "; the fast model's ω is scheduled to √(K/m_v), 10 rad/s at 0.03 N/mm (docs/RENDERING.md)"))
+                       "; the fast model's ω is scheduled to √(K/m_v), 10 rad/s at 0.03 N/mm (docs/RENDERING.md)"
+                       if mode == "fast" else "; the board's servo renders K along the soft direction at its tick"))
             rows.append(row(f"{sensing}, {mode}: amplitude error at 0.5 Hz", at05["error_pct"], "%",
                             paper="almost the reference", target=f"≤ {TARGET_ERR_PCT:g} %",
                             met=at05["error_pct"] <= TARGET_ERR_PCT, why=why))
@@ -212,6 +229,10 @@ def run(out: Path, quick: bool) -> dict:
         rows.append(row(f"{sensing}, {mode}: telemetry in → set-point out, median / p99",
                         f"{comp.get('median_us', float('nan')):.0f} / {comp.get('p99_us', float('nan')):.0f}", "µs",
                         target="report"))
+        t = m["touch"]
+        rows.append(row(f"{sensing}, {mode}: stiffness at the touch, before the contact is detected (plant truth)",
+                        t["k_true_n_per_mm"], "N/mm", target="report",
+                        why=f"{t['force_n']:.3f} N over {t['displacement_mm']:.3f} mm at the first detected cycle"))
         rows.append(row(f"{sensing}, {mode}: −3 dB frequency", f3_txt, "Hz",
                         paper="≈ 0.5 (stated)", target=f"≥ {TARGET_F3DB_HZ:g} Hz", met=ok3,
                         why=_why_3db(runs[(sensing, mode)][2], mode)))
@@ -221,8 +242,12 @@ def run(out: Path, quick: bool) -> dict:
                          "the platform's displacement) over that of K_d at f (the first cycle is skipped where "
                          "there are ≥ 3); phase = realized − reference.",
                          "K_d(t) injected through a schedule on the host pipeline's tissue model.",
-                         "paper = Eq. 5's G_r; fast = the scheduled second-order model with feed-forward "
-                         "(docs/RENDERING.md); plant noise on, default (non-nominal) rig unit."])
+                         "paper = Eq. 5's G_r; fast = the scheduled second-order model with feed-forward; "
+                         "board = the board's servo soft along one link direction (docs/RENDERING.md); plant "
+                         "noise on, default (non-nominal) rig unit.",
+                         "Touch = the plant's true |f|/|Δ| at the first cycle the host reports the contact "
+                         "(before it, paper and fast hold the position servo; board is soft along the normal "
+                         "under the hand origin with the tissue's stiffness there)."])
 
 
 def _why_3db(res: list[dict], mode: str) -> str:
@@ -230,6 +255,9 @@ def _why_3db(res: list[dict], mode: str) -> str:
     if at2 is None:
         return ""
     base = f"at 2 Hz the realized amplitude ratio is {at2['gain']:.2f}, phase {at2['phase_deg']:.0f}°. "
+    if mode == "board":
+        return base + ("The board renders K along the soft direction at its tick; what is left is the moving "
+                       "mass and the servo's force loop between the spring and the finger.")
     if mode == "paper":
         return base + "G_r (ω_n = 8 rad/s) moves the platform too slowly for a 2 Hz change of Δ = f/K."
     return base + ("The host-side admittance loop (force → K⁻¹ → model → servo → platform → finger) has a gain "

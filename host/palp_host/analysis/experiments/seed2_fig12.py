@@ -5,8 +5,9 @@ K_x = K_y = K_z.
 Metric per case: the peak realized stiffness |f|/|Δ| over the lump, from the plant's ground truth
 (the finger's true force over the platform's true displacement) and from raw samples (no running
 median), as % of the lump's 0.15 N/mm (worst pass of the case), and where along x the peak falls
-relative to the lump centre (the finger's true contact point). Every case runs in both render
-modes (paper G_r and fast, docs/RENDERING.md) and both sensings (F/T and sensorless).
+relative to the lump centre (the finger's true contact point). Every case runs in the three
+render modes (paper G_r, fast and board, docs/RENDERING.md) and both sensings (F/T and
+sensorless).
 """
 from __future__ import annotations
 
@@ -28,7 +29,8 @@ HALF_PATH_MM = 25.0
 SMOOTH_SAMPLES = 51
 TRIM_S = 0.3  # cut from both ends of every run in contact: the touch and the release
 TARGET_PCT = 80.0
-RUNS = (("ft", "paper"), ("ft", "fast"), ("sensorless", "paper"), ("sensorless", "fast"))
+RUNS = (("ft", "paper"), ("ft", "fast"), ("ft", "board"), ("sensorless", "paper"), ("sensorless", "fast"),
+        ("sensorless", "board"))
 
 
 @dataclass(frozen=True)
@@ -139,7 +141,8 @@ def draw(runs, out: Path, name: str = "seed2-fig12", title: str = "Fig. 12 (seed
     finger's trajectory. ``runs``: [(case, {(sensing, mode): (series, analysis)})]."""
     plt = common.figure()
     fig, axes = plt.subplots(2, len(runs), figsize=(4.5 * len(runs), 5.5), squeeze=False)
-    style = {("ft", "paper"): "C0", ("ft", "fast"): "C3", ("sensorless", "paper"): "C9", ("sensorless", "fast"): "C1"}
+    style = {("ft", "paper"): "C0", ("ft", "fast"): "C3", ("ft", "board"): "C2", ("sensorless", "paper"): "C9",
+             ("sensorless", "fast"): "C1", ("sensorless", "board"): "C8"}
     for j, (case, by_run) in enumerate(runs):
         ax = axes[0, j]
         for key, (s, m) in by_run.items():
@@ -196,7 +199,9 @@ def run(out: Path, quick: bool) -> dict:
                    f"{case.diameter_mm / case.speed_mm_s:.1f} s, too short for the platform to sink to the lump's "
                    "smaller displacement before the finger is past it"
                    + (" (G_r, ω_n = 8 rad/s)." if mode == "paper" else
-                      " (the fast model's ω = √(K/m_v) is 10–22 rad/s over 0.03–0.15 N/mm)."))
+                      " (the fast model's ω = √(K/m_v) is 10–22 rad/s over 0.03–0.15 N/mm)." if mode == "fast" else
+                      " (board: the servo's soft direction follows K_d at once; what lags is contact detection "
+                      "and the moving mass)."))
             rows.append(row(f"{case.label}, {sensing}, {mode}: peak (worst pass)", m["worst_peak_pct"],
                             "% of 0.15 N/mm", paper=paper, target=f"≥ {TARGET_PCT:g} %",
                             met=m["worst_peak_pct"] >= TARGET_PCT, why=why))

@@ -1,11 +1,13 @@
 """Z-width: the stiffness × damping region the rig renders without a sustained oscillation at the
-finger, for both render modes, F/T (seed 2's rig) and sensorless (seed 1's rig), noise on, on the
+finger, for the three render modes, F/T (seed 2's rig) and sensorless (seed 1's rig), noise on, on the
 plant's default (non-nominal) rig unit.
 
 One press per point: the finger pushes with ``FORCE_N`` along the normal at the model's top and
 holds. The rendered damping of a point is the virtual damping of its render mode: the fast model
 renders m_v s² + 2ζ√(K m_v) s + K, so ζ sweeps the damping; the paper's G_r renders
-K (1 + (B/C) s + (A/C) s² + s³/C), damping K·B/C, fixed by K. A point oscillates when the true
+K (1 + (B/C) s + (A/C) s² + s³/C), damping K·B/C, fixed by K; the board mode renders K and
+b = 2ζ√(K m) along the soft direction, ζ swept, with the cap on k_soft raised to the wire's
+limit (``BOARD_K_SOFT_MAX_N_MM``) so that the stiff points are what is commanded. A point oscillates when the true
 finger force, detrended, has more than ``OSC_LIMIT_N`` RMS above ``OSC_BAND_HZ`` over the last
 ``WINDOW_S`` of the hold (the paper mode's floor is a few mN), or when the board faults.
 """
@@ -35,6 +37,7 @@ PAPER_B_OVER_C_S = 410.0 / 1400.0
 PAPER_A_OVER_C_S2 = 38.0 / 1400.0
 DEVICE_LIMITS_N_PER_MM = {"Touch": 0.4, "PHANTOM Desktop": 1.0}
 R_SHELL_MM = 85.4
+BOARD_K_SOFT_MAX_N_MM = 6.5  # SETPOINT6 carries at most 6.5535 N/mm (palp_protocol.frames)
 
 
 def scenario(rig: str, k: float, mode: str, zeta: float, mass_kg: float = rendering.FAST_MASS_KG) -> str:
@@ -45,7 +48,7 @@ def scenario(rig: str, k: float, mode: str, zeta: float, mass_kg: float = render
     if rig == "ft":
         top = seed2_common.TOP_MM
         head = seed2_common.header(name, dur)
-        ctl = rendering.control_table(mode, rendering.MODEL_MASS_KG, zeta, mass_kg)
+        ctl = _control(mode, rendering.MODEL_MASS_KG, zeta, mass_kg)
     elif rig == "sensorless":
         top = (0.0, 0.0, R_SHELL_MM)
         head = f"""
@@ -61,10 +64,16 @@ mesh = "meshes/hemisphere.stl"
 [plant]
 valve = "servo"
 """
-        ctl = rendering.control_table(mode, 0.0, zeta, mass_kg)
+        ctl = _control(mode, 0.0, zeta, mass_kg)
     else:
         raise ValueError(f"rig {rig!r}: expected ft or sensorless")
     return head + ctl + rendering.uniform_press(top, k, FORCE_N, RAMP_S, HOLD_S)
+
+
+def _control(mode: str, ft_model_mass_kg: float, zeta: float, mass_kg: float) -> str:
+    if mode == "board":
+        return rendering.board_table(zeta, mass_kg, BOARD_K_SOFT_MAX_N_MM)
+    return rendering.control_table(mode, ft_model_mass_kg, zeta, mass_kg)
 
 
 def oscillation(t_s: np.ndarray, true_force_n: np.ndarray, band_hz: float = OSC_BAND_HZ) -> float:
@@ -96,7 +105,7 @@ def measure(rig: str, k: float, mode: str, zeta: float, out: Path, mass_kg: floa
     stem = f"zwidth-{rig}-{mode}-k{k:g}-z{zeta:g}-m{mass_kg:g}"
     log = out / f"{stem}.mcap"
     point = {"rig": rig, "mode": mode, "k_n_per_mm": k, "zeta": zeta,
-             "mass_kg": mass_kg if mode == "fast" else k * 1e3 * PAPER_A_OVER_C_S2,
+             "mass_kg": mass_kg if mode != "paper" else k * 1e3 * PAPER_A_OVER_C_S2,
              "damping_n_s_per_mm": damping(mode, k, zeta, mass_kg)}
     try:
         summary = common.run_scenario(scenario(rig, k, mode, zeta, mass_kg), log)
@@ -116,6 +125,8 @@ def damping(mode: str, k: float, zeta: float, mass_kg: float = rendering.FAST_MA
     """Rendered virtual damping (N·s/mm) of a render mode at stiffness k (N/mm)."""
     if mode == "paper":
         return k * PAPER_B_OVER_C_S
+    if mode == "board":
+        return 2.0 * zeta * math.sqrt(1e3 * k * mass_kg) * 1e-3
     w = min(rendering.FAST_OMEGA_MAX_RAD_S, math.sqrt(1e3 * k / mass_kg))
     return 2.0 * zeta * k / w
 
@@ -147,6 +158,8 @@ def draw(points: list[dict], out: Path) -> str:
             colour = "C2" if p["stable"] else "C3"
             if p["mode"] == "paper":
                 ax.loglog(p["k_n_per_mm"], p["damping_n_s_per_mm"], "s", ms=8, mfc="none", color=colour)
+            elif p["mode"] == "board":
+                ax.loglog(p["k_n_per_mm"], p["damping_n_s_per_mm"], "*", ms=10, color=colour)
             else:
                 ax.loglog(p["k_n_per_mm"], p["damping_n_s_per_mm"], markers.get(p["mass_kg"], "o"), ms=6,
                           color=colour)
@@ -160,6 +173,7 @@ def draw(points: list[dict], out: Path) -> str:
     axes[0].set_ylabel("rendered damping [N·s/mm]")
     h = [axes[1].plot([], [], "s", mfc="none", color="0.3", label="paper G_r (damping K·B/C)")[0]]
     h += [axes[1].plot([], [], markers[m], color="0.3", label=f"fast, m_v = {m:g} kg")[0] for m in MASSES_KG]
+    h += [axes[1].plot([], [], "*", ms=10, color="0.3", label="board (damping 2ζ√(K m))")[0]]
     h += [axes[1].plot([], [], "o", color="C2", label="stable")[0], axes[1].plot([], [], "o", color="C3",
                                                                                 label="oscillates")[0]]
     axes[1].legend(handles=h, fontsize=7, loc="upper left")
@@ -175,18 +189,19 @@ def run(out: Path, quick: bool) -> dict:
     points, sessions = [], []
     for rig in ("sensorless", "ft"):
         for k in ks:
-            plan = [("paper", 1.0, 0.0)] + [("fast", z, m) for m in masses for z in zetas]
+            plan = ([("paper", 1.0, 0.0)] + [("fast", z, m) for m in masses for z in zetas]
+                    + [("board", z, rendering.BOARD_MASS_KG) for z in zetas])
             for mode, z, m in plan:
-                p = measure(rig, k, mode, z, out, m if mode == "fast" else rendering.FAST_MASS_KG)
+                p = measure(rig, k, mode, z, out, m if mode != "paper" else rendering.FAST_MASS_KG)
                 if p.pop("summary", None) is not None:
                     sessions.append({"scenario": f"{rig} {mode} K={k:g} zeta={z:g} m_v={m:g}"})
                 points.append(p)
     fig = draw(points, out)
     rows = []
     for rig in ("sensorless", "ft"):
-        for mode, m in [("paper", None)] + [("fast", m) for m in masses]:
+        for mode, m in [("paper", None)] + [("fast", m) for m in masses] + [("board", rendering.BOARD_MASS_KG)]:
             ls = largest_stable(points, rig, mode, m)
-            label = f"{rig}, {mode}" + (f" m_v = {m:g} kg" if m is not None else "")
+            label = f"{rig}, {mode}" + (f" m_v = {m:g} kg" if mode == "fast" else "")
             mine = [p for p in points if p["rig"] == rig and p["mode"] == mode
                     and (m is None or p["mass_kg"] == m)]
             rows.append(row(f"{label}: stable points", f"{sum(p['stable'] for p in mine)} of {len(mine)}", ""))
