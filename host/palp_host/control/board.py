@@ -30,6 +30,13 @@ Link space, with J = dℓ/dh at the current pose (as the pipeline uses it): a ta
 gives the link force k (ûᵀ δu) û = k δ |u| û, whose task force along s is sᵀJᵀ(k δ |u| û) =
 k |u|² δ. So k_soft = K / |u|² renders K along s, and likewise d_soft = b / |u|² renders the task
 damping b. Across û the board's kp keeps the platform (and its orientation) where it is.
+
+The load along û. The board's servo keeps what its integral holds when û is set, but the share of
+the static load (the platform's weight) its proportional term carried along û, kp·ûᵀe with
+e = ℓ_ref − ℓ, is gone: at 0.03 N/mm a 0.4 mm settling error (0.7 N) would drop the platform
+by 23 mm. ``hold_load_n`` sends that share as force feed-forward along û from the first soft
+cycle on, and integrates the error along û into it while no contact is reported (a host-side
+integral along û, gated off while the finger presses), so the untouched platform rests at H_d.
 """
 from __future__ import annotations
 
@@ -95,3 +102,18 @@ def task_stiffness_along(J: np.ndarray, u_hat: np.ndarray, k_soft_n_mm: float, s
     board's kp across û infinitely stiff): k_soft (ûᵀJ[s, 0])², the inverse of link_soft_direction."""
     a = float(np.asarray(u_hat, dtype=float) @ (np.asarray(J, dtype=float)[:, :3] @ np.asarray(s, dtype=float)))
     return k_soft_n_mm * a * a
+
+
+def hold_load_n(load_n: np.ndarray | None, u_hat: np.ndarray, e_mm: np.ndarray, kp_n_mm: float,
+                ki_dt_n_mm: float, free: bool) -> np.ndarray:
+    """The force feed-forward (6,) N along the soft direction that holds the static load: on the
+    first soft cycle (``load_n`` None) kp·û(ûᵀe), the share the stiff servo's proportional term
+    carried; then, while ``free`` (no contact), + ki·dt·û(ûᵀe). e = ℓ_ref − ℓ (mm). Only the
+    component along the current û is updated; across it the board's own integral acts."""
+    u = np.asarray(u_hat, dtype=float)
+    p = float(u @ np.asarray(e_mm, dtype=float))
+    if load_n is None:
+        return u * (kp_n_mm * p)
+    if not free:
+        return load_n
+    return load_n + u * (ki_dt_n_mm * p)

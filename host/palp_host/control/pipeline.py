@@ -102,6 +102,21 @@ class ControlConfig:
     # Caps on what is sent (link space): above the cap the board's own servo gain is the stiffer.
     board_k_soft_max_n_mm: float = 0.6
     board_d_soft_max_n_s_mm: float = 0.05
+    # The load along û that the board's stiff servo carried in its proportional term when the soft
+    # direction starts (the integral keeps only its own share): this kp (N/mm, the board's
+    # x_kp_n_mm) × the link error along û, sent as force feed-forward, then integrated along û
+    # with the integral gain k_soft / board_hold_time_constant_s while nobody touches (no contact,
+    # and the force below half the contact's off threshold), so the untouched platform rests at
+    # H_d however the weight's share along û changes (stable for a time constant well above
+    # m/d_soft, ~0.1 s).
+    board_kp_n_mm: float = 0.6
+    board_hold_time_constant_s: float = 0.3
+    # The soft direction starts once the tared platform rests within this of H_d (mm; the
+    # session's home_tolerance_mm by default): the stiff servo's integral has then taken the
+    # weight, and what its proportional term still carries along û is small.
+    board_soft_within_mm: float = 0.1
+    # First-order filter on the direction the soft direction is rendered about (s), s; 0 = none.
+    board_direction_time_constant_s: float = 0.02
 
     def refmodel_config(self) -> RefModelConfig:
         return RefModelConfig(self.a, self.b, self.c, self.render_mode, self.render_omega_rad_s, self.render_zeta,
@@ -118,6 +133,10 @@ class ControlConfig:
         require_range(where, "board_mass_kg", self.board_mass_kg, 0.0, 10.0)
         require_range(where, "board_k_soft_max_n_mm", self.board_k_soft_max_n_mm, 1e-4, 40.0)
         require_range(where, "board_d_soft_max_n_s_mm", self.board_d_soft_max_n_s_mm, 0.0, 1.0)
+        require_range(where, "board_kp_n_mm", self.board_kp_n_mm, 0.0, 40.0)
+        require_range(where, "board_hold_time_constant_s", self.board_hold_time_constant_s, 0.05, 1e4)
+        require_range(where, "board_soft_within_mm", self.board_soft_within_mm, 1e-3, 100.0)
+        require_range(where, "board_direction_time_constant_s", self.board_direction_time_constant_s, 0.0, 10.0)
 
 
 @dataclass(frozen=True)
@@ -231,6 +250,11 @@ class Pipeline:
         self.board = cc.render_mode == "board"
         self._board_hold: tuple[np.ndarray, np.ndarray] | None = None  # last contact's (K⁻¹ world, normal platform)
         self._board_default: tuple[np.ndarray, np.ndarray] | None = None  # the surface under the hand origin
+        self._board_load: np.ndarray | None = None  # force feed-forward along û (N, per link), see board_kp_n_mm
+        self.board_soft = False  # the soft direction is on (latched once the tared rig rests at H_d)
+        self._board_dir: np.ndarray | None = None  # filtered direction (world), see _board_direction
+        self._board_dir_dt = math.nan
+        self._board_dir_alpha = 1.0
         if self.board:
             ref, self._J_rest = self.kin.ik_with_jacobian(self.h_d)
             self._ref_rest = np.clip(ref, self.ref_lo, self.ref_hi)
@@ -268,6 +292,9 @@ class Pipeline:
         self.ft.reset()
         self.detector.reset()
         self._board_hold = None
+        self._board_load = None
+        self.board_soft = False
+        self._board_dir = None
         self._started = h is not None
         self._cycles = 0
         self._rest = None
@@ -380,7 +407,7 @@ class Pipeline:
             k_target, k_xyz = math.nan, self._nan3
 
         if self.board:
-            return self._board_cycle(tel, dt_s, h, iters, J, F_e, w_ext, wrench_world, contact, k_inv_target,
+            return self._board_cycle(tel, dt_s, ell, h, iters, J, F_e, w_ext, wrench_world, contact, k_inv_target,
                                      k_target, k_xyz, R, depth,
                                      realized_stiffness(f_world, delta) if contact is not None else math.nan)
 
@@ -442,18 +469,47 @@ class Pipeline:
             force_ff = force_ff + (cc.accel_ff_kg * 1e-3) * (J_cmd @ self.refmodel.x[2])
         return force_ff
 
-    def _board_target(self, contact, k_inv_target, R) -> tuple[np.ndarray, np.ndarray]:
-        """The compliance (3×3 mm/N, world) and outward normal (world) the board mode renders: the
-        contact's; without one, the last contact's (the finger comes back where it left); before
-        any contact, the surface under the hand origin (the first crossing of the vertical line
-        through it, coming from above) with the tissue's stiffness there, rank 1 along its normal,
-        so that the finger meets the tissue, not a hard skin, before the contact is detected."""
+    def _board_direction(self, target: np.ndarray, dt_s: float) -> np.ndarray:
+        """The direction the soft direction is rendered about (world, unit): ``target`` through a
+        first-order filter (``board_direction_time_constant_s``), renormalised; it starts at the
+        target. The contact's push direction is noisy (sensorless, a mesh's faces), and each
+        jump of û would move the platform across the old line against the stiff servo."""
+        d = self._board_dir
+        tau = self.cfg.control.board_direction_time_constant_s
+        if d is None or tau <= 0.0:
+            d = target.copy()
+        else:
+            if dt_s != self._board_dir_dt:
+                self._board_dir_alpha = 1.0 - math.exp(-dt_s / tau)
+                self._board_dir_dt = dt_s
+            d = d + self._board_dir_alpha * (target - d)
+            d = d / math.sqrt(float(d @ d))
+        self._board_dir = d
+        return d
+
+    def _untouched(self, wrench_world) -> bool:
+        """Nobody touches: the operator's force under half the contact's off threshold."""
+        f = wrench_world
+        lim = 0.5 * self.cfg.contact.off_threshold_n
+        return float(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]) < lim * lim
+
+    def _board_target(self, contact, k_inv_target, R, f_world) -> tuple[np.ndarray, np.ndarray]:
+        """The compliance (3×3 mm/N, world) the board mode renders and the outward direction
+        (world) it is rendered about: in contact, the allocator's K⁻¹ and the direction opposite
+        the operator's push (for an isotropic K⁻¹ the admittance moves the platform along the
+        push, and so does the soft direction; the surface normal would put the push's tangential
+        part on the stiff servo); without contact, the last contact's (the finger comes back
+        where it left); before any contact, the surface under the hand origin (the first
+        crossing of the vertical line through it, coming from above) with the tissue's stiffness
+        there, rank 1 along its normal, so that the finger meets the tissue, not a hard skin,
+        before the contact is detected."""
         if contact is not None and k_inv_target is not None:
-            self._board_hold = (k_inv_target, np.asarray(contact.normal, dtype=float))
-            return k_inv_target, R @ contact.normal
+            fx, fy, fz = float(f_world[0]), float(f_world[1]), float(f_world[2])
+            fn = math.sqrt(fx * fx + fy * fy + fz * fz)
+            return k_inv_target, np.array([-fx / fn, -fy / fn, -fz / fn])
         if self._board_hold is not None:
-            k_inv, n_p = self._board_hold
-            return k_inv, R @ n_p
+            k_inv, d_p = self._board_hold
+            return k_inv, R @ d_p
         if self._board_default is None:
             hit = None if self.surface is None else self.surface.intersect(np.zeros(3), np.array([0.0, 0.0, -1.0]))
             if hit is None:
@@ -465,19 +521,28 @@ class Pipeline:
         n_w = R @ n0
         return np.outer(n_w, n_w) / k_d, n_w
 
-    def _board_cycle(self, tel, dt_s: float, h, iters: int, J, F_e, w_ext, wrench_world, contact, k_inv_target,
+    def _board_cycle(self, tel, dt_s: float, ell, h, iters: int, J, F_e, w_ext, wrench_world, contact, k_inv_target,
                      k_target: float, k_xyz, R, depth: float, realized: float) -> Cycle:
         """The board render mode's set-point (control/board.py), the same for the python and the
         compiled cycle: the link reference is the rest pose IK(H_d), no velocity feed-forward, and
         the applied K⁻¹ (filtered as in the other modes) gives the soft direction, k_soft, d_soft.
-        Before the tare: no soft direction (the board's plain position servo, as the other modes)."""
+        Before the tare, and until the tared rig rests at H_d (``board_soft_within_mm``): no soft
+        direction (the board's plain position servo, as the other modes)."""
         cc = self.cfg.control
         comp = self.compliance
         soft = None
         ks = ds = kt = math.nan
         s_task = None
-        if self.tared:
-            target, n_w = self._board_target(contact, k_inv_target, R)
+        if self.tared and not self.board_soft:
+            verdict = self.rest_now()
+            off = h[:3] - self.h_d[:3]
+            self.board_soft = (float(off @ off) <= cc.board_soft_within_mm ** 2 and verdict is not None
+                               and verdict.at_rest)
+        if self.board_soft:
+            target, d_target = self._board_target(contact, k_inv_target, R, wrench_world)
+            n_w = self._board_direction(d_target, dt_s)
+            if contact is not None and k_inv_target is not None:
+                self._board_hold = (k_inv_target, R.T @ n_w)
             if not comp.k_inv.any():
                 comp.k_inv = target.copy()  # the first soft cycle: no ramp from zero compliance (infinite K)
             elif comp.cfg.k_inv_time_constant_s > 0.0:
@@ -492,6 +557,12 @@ class Pipeline:
                 ks = min(ks, cc.board_k_soft_max_n_mm)
                 ds = min(ds, cc.board_d_soft_max_n_s_mm)
                 kt = board.task_stiffness_along(J, soft, ks, s_task)
+                self._board_load = board.hold_load_n(self._board_load, soft, self._ref_rest - ell,
+                                                     cc.board_kp_n_mm, ks * dt_s / cc.board_hold_time_constant_s,
+                                                     contact is None and self._untouched(wrench_world))
+        force_ff = self._force_ff(F_e, self._J_rest)
+        if self._board_load is not None:
+            force_ff = force_ff + self._board_load
         return Cycle(
             seq=int(getattr(tel, "seq", 0)),
             t_us=int(getattr(tel, "t_us", 0)),
@@ -512,7 +583,7 @@ class Pipeline:
             hdot_cmd=np.zeros(6),
             ref_mm=self._ref_rest.copy(),
             vel_mm_s=np.zeros(6),
-            force_ff_n=self._force_ff(F_e, self._J_rest),
+            force_ff_n=force_ff,
             saturated=self._rest_saturated,
             tared=self.tared,
             soft_dir=soft,
@@ -572,7 +643,7 @@ class Pipeline:
             realized = math.nan
 
         if self.board:
-            return self._board_cycle(tel, dt_s, h, iters, J, F_e, w_ext, wrench_world, contact, k_inv_target,
+            return self._board_cycle(tel, dt_s, ell, h, iters, J, F_e, w_ext, wrench_world, contact, k_inv_target,
                                      k_target, k_xyz, R, depth, realized)
         comp = self.compliance
         Q = self._Q
