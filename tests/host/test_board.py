@@ -93,7 +93,7 @@ def test_link_space_stiffness_renders_k_along_s(rig):
     s /= np.linalg.norm(s)
     u_hat, ks, ds = board.link_soft_direction(J, s, 0.15, 0.01)
     assert np.linalg.norm(u_hat) == pytest.approx(1.0, rel=1e-12)
-    assert board.task_stiffness_along(J, u_hat, ks, s) == pytest.approx(0.15, rel=1e-12)
+    assert board.task_stiffness_along(J[:, :3] @ s, ks) == pytest.approx(0.15, rel=1e-12)
     assert ds / ks == pytest.approx(0.01 / 0.15, rel=1e-12)
 
 

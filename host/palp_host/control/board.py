@@ -84,24 +84,26 @@ def task_damping_n_s_mm(k_n_mm: float, mass_kg: float, zeta: float) -> float:
     return 2.0 * zeta * math.sqrt(1e3 * k_n_mm * mass_kg) * 1e-3
 
 
-def link_soft_direction(J: np.ndarray, s: np.ndarray, k_task_n_mm: float, b_task_n_s_mm: float
-                        ) -> tuple[np.ndarray, float, float]:
+def link_soft_direction(J: np.ndarray, s: np.ndarray, k_task_n_mm: float, b_task_n_s_mm: float,
+                        u: np.ndarray | None = None) -> tuple[np.ndarray, float, float]:
     """(û (6,), k_soft N/mm, d_soft N·s/mm) in link space for the task direction s (3,), stiffness
     K and damping b along it, with J (6×6, dℓ/dh) at the current pose: u = J·[s, 0, 0, 0],
-    û = u/|u|, k_soft = K/|u|², d_soft = b/|u|²."""
-    Jt = np.asarray(J, dtype=float)[:, :3]
-    u = Jt @ np.asarray(s, dtype=float)
+    û = u/|u|, k_soft = K/|u|², d_soft = b/|u|². ``u``: the link direction to use instead of
+    J·s (``secant_link_direction``)."""
+    if u is None:
+        u = np.asarray(J, dtype=float)[:, :3] @ np.asarray(s, dtype=float)
     uu = float(u @ u)
     if not uu > 0.0:
         raise ValueError("soft direction: J·s is zero (a singular pose)")
     return u / math.sqrt(uu), k_task_n_mm / uu, b_task_n_s_mm / uu
 
 
-def task_stiffness_along(J: np.ndarray, u_hat: np.ndarray, k_soft_n_mm: float, s: np.ndarray) -> float:
-    """The task stiffness (N/mm) along s of a link-space stiffness k_soft along û alone (the
-    board's kp across û infinitely stiff): k_soft (ûᵀJ[s, 0])², the inverse of link_soft_direction."""
-    a = float(np.asarray(u_hat, dtype=float) @ (np.asarray(J, dtype=float)[:, :3] @ np.asarray(s, dtype=float)))
-    return k_soft_n_mm * a * a
+def task_stiffness_along(u: np.ndarray, k_soft_n_mm: float) -> float:
+    """The task stiffness (N/mm) along s that a link-space stiffness k_soft along û renders, with u
+    the link direction of s (J·s, or the secant): k_soft·|u|², the inverse of link_soft_direction
+    (with the secant exactly the spring's energy ½Kδ² along the line from the rest pose)."""
+    u = np.asarray(u, dtype=float)
+    return k_soft_n_mm * float(u @ u)
 
 
 def hold_load_n(load_n: np.ndarray | None, u_hat: np.ndarray, e_mm: np.ndarray, kp_n_mm: float,
@@ -117,3 +119,41 @@ def hold_load_n(load_n: np.ndarray | None, u_hat: np.ndarray, e_mm: np.ndarray, 
     if not free:
         return load_n
     return load_n + u * (ki_dt_n_mm * p)
+
+
+def secant_link_direction(ik, h_d: np.ndarray, ell_rest_mm: np.ndarray, s: np.ndarray, delta_mm: np.ndarray,
+                          min_mm: float) -> np.ndarray:
+    """u = (IK(H_d + δ s) − IK(H_d)) / δ (6,) with δ = sᵀΔ (the platform's displacement along s,
+    at least ``min_mm`` in magnitude, inward when zero): the link direction of the whole way from
+    the rest pose along s, where J(h)·s is its tangent at the current pose. The board's error
+    ℓ_ref − ℓ is then along û for a platform on the line, where the tangent leaves a second-order
+    part across û (~δ²/300 mm a link, 0.9 mm at 16 mm) that the stiff servo pushes against and
+    its integral winds up on."""
+    s = np.asarray(s, dtype=float)
+    d = float(s @ np.asarray(delta_mm, dtype=float)[:3])
+    if abs(d) < min_mm:
+        d = -min_mm
+    h = np.asarray(h_d, dtype=float).copy()
+    h[:3] += d * s
+    return (ik(h) - ell_rest_mm) / d
+
+
+def stiffness_along(k_inv_mm_n: np.ndarray, s: np.ndarray) -> float:
+    """1/(sᵀK⁻¹s) (N/mm): the stiffness of the compliance K⁻¹ along the unit direction s (K_d for
+    the normal-aligned allocation along its normal, K for an isotropic K⁻¹ = I/K); inf at zero
+    compliance."""
+    s = np.asarray(s, dtype=float)
+    c = float(s @ (np.asarray(k_inv_mm_n, dtype=float) @ s))
+    return 1.0 / c if c > TINY_MM_N else math.inf
+
+
+def friction_comp_n(u_hat: np.ndarray, v_mm_s: np.ndarray, cal, fraction: float) -> np.ndarray:
+    """Force feed-forward (6,) N along û that cancels ``fraction`` of the calibrated cylinders'
+    friction at link speed v: ûûᵀ·fraction·(c·tanh(v/v_s) + s·tanh(v/v_s)·exp(−(v/v_st)²)), the
+    observer's friction model (control/calibration.py) in the direction of motion."""
+    from palp_host.control.calibration import friction_shapes
+
+    th, st = friction_shapes(np.asarray(v_mm_s, dtype=float), cal.friction_velocity_mm_s, cal.stribeck_velocity_mm_s)
+    f = fraction * (np.asarray(cal.coulomb_n, dtype=float) * th + np.asarray(cal.stribeck_n, dtype=float) * st)
+    u = np.asarray(u_hat, dtype=float)
+    return u * float(u @ f)

@@ -192,6 +192,11 @@ class DisturbanceObserver:
         self.offset_now_n = np.linalg.solve(J.T, self._tare_wrench) if has_tare else self.offset_n
         return self.raw_n - self.offset_now_n
 
+    @property
+    def link_speed_mm_s(self) -> np.ndarray:
+        """The calibrated model's filtered link speed (6,) mm/s (zeros for the nominal observer)."""
+        return self._vf
+
     def reset(self) -> None:
         """Forget the filter state and the previous ℓ (keeps the tare offset)."""
         self._vf = np.zeros(6)

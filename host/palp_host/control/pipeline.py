@@ -115,8 +115,16 @@ class ControlConfig:
     # session's home_tolerance_mm by default): the stiff servo's integral has then taken the
     # weight, and what its proportional term still carries along û is small.
     board_soft_within_mm: float = 0.1
-    # First-order filter on the direction the soft direction is rendered about (s), s; 0 = none.
+    # The soft task direction s (the admittance's direction K⁻¹f for a push along the operator's
+    # force) goes through a first-order filter with this time constant (s; 0 = none); û is the
+    # secant from the rest pose along s, at least this far (mm; control/board.secant_link_direction).
     board_direction_time_constant_s: float = 0.02
+    board_secant_min_mm: float = 1.0
+    # Friction compensation along the soft direction: this fraction of the calibrated unit's
+    # Coulomb (and Stribeck) friction at the observer's filtered link speed, as force
+    # feed-forward (an impedance display feels the cylinders' friction; 0 = off, and off
+    # without a calibration).
+    board_friction_comp: float = 0.0
 
     def refmodel_config(self) -> RefModelConfig:
         return RefModelConfig(self.a, self.b, self.c, self.render_mode, self.render_omega_rad_s, self.render_zeta,
@@ -137,6 +145,8 @@ class ControlConfig:
         require_range(where, "board_hold_time_constant_s", self.board_hold_time_constant_s, 0.05, 1e4)
         require_range(where, "board_soft_within_mm", self.board_soft_within_mm, 1e-3, 100.0)
         require_range(where, "board_direction_time_constant_s", self.board_direction_time_constant_s, 0.0, 10.0)
+        require_range(where, "board_secant_min_mm", self.board_secant_min_mm, 1e-3, 100.0)
+        require_range(where, "board_friction_comp", self.board_friction_comp, 0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -253,10 +263,12 @@ class Pipeline:
         self._board_load: np.ndarray | None = None  # force feed-forward along û (N, per link), see board_kp_n_mm
         self.board_soft = False  # the soft direction is on (latched once the tared rig rests at H_d)
         self._board_dir: np.ndarray | None = None  # filtered direction (world), see _board_direction
+        self._board_g0: np.ndarray | None = None  # the static load per link when the soft direction started
         self._board_dir_dt = math.nan
         self._board_dir_alpha = 1.0
         if self.board:
             ref, self._J_rest = self.kin.ik_with_jacobian(self.h_d)
+            self._ell_rest = ref.copy()
             self._ref_rest = np.clip(ref, self.ref_lo, self.ref_hi)
             self._rest_saturated = bool((self._ref_rest != ref).any())
         # compiled kernels for the sensorless cycle (numba; None: the numpy code below)
@@ -295,6 +307,7 @@ class Pipeline:
         self._board_load = None
         self.board_soft = False
         self._board_dir = None
+        self._board_g0 = None
         self._started = h is not None
         self._cycles = 0
         self._rest = None
@@ -540,29 +553,42 @@ class Pipeline:
                                and verdict.at_rest)
         if self.board_soft:
             target, d_target = self._board_target(contact, k_inv_target, R, wrench_world)
-            n_w = self._board_direction(d_target, dt_s)
-            if contact is not None and k_inv_target is not None:
-                self._board_hold = (k_inv_target, R.T @ n_w)
             if not comp.k_inv.any():
                 comp.k_inv = target.copy()  # the first soft cycle: no ramp from zero compliance (infinite K)
             elif comp.cfg.k_inv_time_constant_s > 0.0:
                 comp.k_inv = target + comp.alpha_for(dt_s) * (comp.k_inv - target)
             else:
                 comp.k_inv = target.copy()
-            sk = board.soft_task_direction(comp.k_inv, n_w)
+            sk = board.soft_task_direction(comp.k_inv, d_target)
             if sk is not None:
-                s_task, k_task = sk
+                s_task = self._board_direction(sk[0], dt_s)
+                if contact is not None and k_inv_target is not None:
+                    self._board_hold = (k_inv_target, R.T @ s_task)
+                k_task = board.stiffness_along(comp.k_inv, s_task)
+            if sk is not None and math.isfinite(k_task):
                 b = board.task_damping_n_s_mm(k_task, cc.board_mass_kg, cc.board_zeta)
-                soft, ks, ds = board.link_soft_direction(J, s_task, k_task, b)
+                u = board.secant_link_direction(self.kin.ik, self.h_d, self._ell_rest, s_task, h[:3] - self.h_d[:3],
+                                                cc.board_secant_min_mm)
+                soft, ks, ds = board.link_soft_direction(J, s_task, k_task, b, u)
                 ks = min(ks, cc.board_k_soft_max_n_mm)
                 ds = min(ds, cc.board_d_soft_max_n_s_mm)
-                kt = board.task_stiffness_along(J, soft, ks, s_task)
+                kt = board.task_stiffness_along(u, ks)
                 self._board_load = board.hold_load_n(self._board_load, soft, self._ref_rest - ell,
                                                      cc.board_kp_n_mm, ks * dt_s / cc.board_hold_time_constant_s,
                                                      contact is None and self._untouched(wrench_world))
         force_ff = self._force_ff(F_e, self._J_rest)
         if self._board_load is not None:
-            force_ff = force_ff + self._board_load
+            # + the static load's change since the soft direction started (the tare wrench through
+            # J(h)⁻ᵀ, now and at the start): the integral holds the links' shares of the weight at
+            # the rest pose; 18 mm lower they need ~0.5 N more, a negative stiffness of about
+            # W/ℓ ≈ 0.03 N/mm that would sink the platform at the softest tissue
+            if self._board_g0 is None:
+                self._board_g0 = self.gravity_ff_n.copy()
+            force_ff = force_ff + self._board_load + (self.gravity_ff_n - self._board_g0)
+            cal = self.observer.calibration
+            if cc.board_friction_comp > 0.0 and cal is not None:
+                force_ff = force_ff + board.friction_comp_n(soft, self.observer.link_speed_mm_s, cal,
+                                                            cc.board_friction_comp)
         return Cycle(
             seq=int(getattr(tel, "seq", 0)),
             t_us=int(getattr(tel, "t_us", 0)),

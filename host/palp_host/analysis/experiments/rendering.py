@@ -17,8 +17,9 @@ FAST_OMEGA_MAX_RAD_S = 80.0
 FAST_MASS_KG = 0.3
 FAST_ZETA = 1.0
 FAST_K_INV_TIME_CONSTANT_S = 0.005
-BOARD_ZETA = 1.0
+BOARD_ZETA = 0.3
 BOARD_MASS_KG = 0.3
+BOARD_FRICTION_COMP = 0.7
 BOARD_K_SOFT_MAX_N_MM = 0.6
 BOARD_K_INV_TIME_CONSTANT_S = 0.005
 MODEL_MASS_KG = 0.13
@@ -46,7 +47,7 @@ inertia_comp_kg = {ft_model_mass_kg}
 
 
 def board_table(zeta: float = BOARD_ZETA, mass_kg: float = BOARD_MASS_KG,
-                k_soft_max_n_mm: float = BOARD_K_SOFT_MAX_N_MM) -> str:
+                k_soft_max_n_mm: float = BOARD_K_SOFT_MAX_N_MM, friction_comp: float = BOARD_FRICTION_COMP) -> str:
     """The board mode's ``[control]`` table: the damping along the soft direction b = 2ζ√(K m)
     and the cap on the link-space k_soft (the F/T rig's model inertia is not compensated: the
     finger feels the moving mass in an impedance display)."""
@@ -56,6 +57,7 @@ board_zeta = {zeta}
 board_mass_kg = {mass_kg}
 board_k_soft_max_n_mm = {k_soft_max_n_mm}
 k_inv_time_constant_s = {BOARD_K_INV_TIME_CONSTANT_S}
+board_friction_comp = {friction_comp}
 """
 
 
