@@ -193,3 +193,55 @@ def test_board_mode_cycles_are_bit_identical_run_to_run(rig, monkeypatch):
 def test_bad_board_keys_are_named(key, value):
     with pytest.raises(ConfigError, match=f"pipeline.control.*{key}"):
         from_dict(PipelineConfig, {"control": {"render_mode": "board", key: value}}, "pipeline")
+
+
+def test_the_secant_is_the_link_displacement_of_the_whole_way_along_s(rig):
+    pipe = make(rig, board_table(0.05))
+    kin = pipe.kin
+    rest = kin.ik(np.zeros(6))
+    s = np.array([0.0, 0.3, 0.95])
+    s /= np.linalg.norm(s)
+    u = board.secant_link_direction(kin.ik, np.zeros(6), rest, s, -16.0 * s, 1.0)
+    h = np.zeros(6)
+    h[:3] = -16.0 * s
+    np.testing.assert_allclose(u * -16.0, kin.ik(h) - rest, atol=1e-12)
+    # the tangent at the displaced pose leaves a part across it (second order in the displacement)
+    t = kin.jacobian(h)[:, :3] @ s
+    t_hat = t / np.linalg.norm(t)
+    e = kin.ik(h) - rest
+    assert np.linalg.norm(e - t_hat * (t_hat @ e)) > 0.1
+    # near rest the secant is the tangent
+    u0 = board.secant_link_direction(kin.ik, np.zeros(6), rest, s, np.zeros(3), 1e-3)
+    np.testing.assert_allclose(u0, kin.jacobian(np.zeros(6))[:, :3] @ s, rtol=1e-3)
+
+
+def test_the_load_hold_starts_at_the_proportional_share_and_integrates_only_while_free():
+    u = np.full(6, 1 / math.sqrt(6))
+    e = np.full(6, 0.2)
+    first = board.hold_load_n(None, u, e, 0.6, 0.01, True)
+    np.testing.assert_allclose(first, 0.6 * u * (u @ e))
+    np.testing.assert_array_equal(board.hold_load_n(first, u, e, 0.6, 0.01, False), first)
+    np.testing.assert_allclose(board.hold_load_n(first, u, e, 0.6, 0.01, True), first + 0.01 * u * (u @ e))
+
+
+def test_friction_compensation_is_the_calibrated_friction_along_the_soft_direction():
+    from palp_host.control.calibration import ObserverCalibration
+
+    cal = ObserverCalibration(unit_id="x", coulomb_n=[0.03] * 6, friction_velocity_mm_s=2.0)
+    u = np.array([1.0, 0, 0, 0, 0, 0])
+    f = board.friction_comp_n(u, np.array([100.0, -100.0, 0, 0, 0, 0]), cal, 0.5)
+    np.testing.assert_allclose(f, [0.015, 0, 0, 0, 0, 0], atol=1e-9)
+
+
+def test_a_push_direction_beyond_the_gate_is_not_followed(rig):
+    pipe = make(rig, board_table(0.05, board_direction="push"))
+    pipe._board_dir = np.array([0.0, 0.0, 1.0])
+    d = pipe._board_direction(np.array([1.0, 0.0, 0.0]), 1e-3)  # 90° away: a rebound's inertia
+    np.testing.assert_array_equal(d, [0.0, 0.0, 1.0])
+    d = pipe._board_direction(np.array([0.0, 0.5, 0.866]), 1e-3)  # 30°: followed through the filter
+    assert 0.0 < d[1] < 0.5
+
+
+def test_an_unknown_board_direction_is_named():
+    with pytest.raises(ConfigError, match="pipeline.control.board_direction: 'sideways'"):
+        from_dict(PipelineConfig, {"control": {"render_mode": "board", "board_direction": "sideways"}}, "pipeline")

@@ -99,6 +99,9 @@ class ControlConfig:
     # Task damping along the soft direction b = 2 ζ √(K m): this ζ and this mass (kg).
     board_zeta: float = 1.0
     board_mass_kg: float = 0.3
+    # ζ while no contact is reported: the untouched platform springing back from a release
+    # should settle, not ring (no finger damps it then).
+    board_free_zeta: float = 1.0
     # Caps on what is sent (link space): above the cap the board's own servo gain is the stiffer.
     board_k_soft_max_n_mm: float = 0.6
     board_d_soft_max_n_s_mm: float = 0.05
@@ -118,8 +121,15 @@ class ControlConfig:
     # The soft task direction s (the admittance's direction K⁻¹f for a push along the operator's
     # force) goes through a first-order filter with this time constant (s; 0 = none); û is the
     # secant from the rest pose along s, at least this far (mm; control/board.secant_link_direction).
-    board_direction_time_constant_s: float = 0.02
+    # What s is rendered about in contact: "normal" (the contact's surface normal: a lateral push,
+    # the pad's friction, meets the stiff servo) or "push" (opposite the operator's force).
+    board_direction: str = "normal"
+    board_direction_time_constant_s: float = 0.05
     board_secant_min_mm: float = 1.0
+    # A push direction further than this from the filtered one (deg) is not followed: a real push
+    # turns through the filter, while the inertia an F/T sensor reads in a rebound can point
+    # anywhere.
+    board_direction_gate_deg: float = 45.0
     # Friction compensation along the soft direction: this fraction of the calibrated unit's
     # Coulomb (and Stribeck) friction at the observer's filtered link speed, as force
     # feed-forward (an impedance display feels the cylinders' friction; 0 = off, and off
@@ -139,6 +149,7 @@ class ControlConfig:
         require_range(where, "accel_ff_kg", self.accel_ff_kg, 0.0, 10.0)
         require_range(where, "board_zeta", self.board_zeta, 0.0, 10.0)
         require_range(where, "board_mass_kg", self.board_mass_kg, 0.0, 10.0)
+        require_range(where, "board_free_zeta", self.board_free_zeta, 0.0, 10.0)
         require_range(where, "board_k_soft_max_n_mm", self.board_k_soft_max_n_mm, 1e-4, 40.0)
         require_range(where, "board_d_soft_max_n_s_mm", self.board_d_soft_max_n_s_mm, 0.0, 1.0)
         require_range(where, "board_kp_n_mm", self.board_kp_n_mm, 0.0, 40.0)
@@ -146,6 +157,9 @@ class ControlConfig:
         require_range(where, "board_soft_within_mm", self.board_soft_within_mm, 1e-3, 100.0)
         require_range(where, "board_direction_time_constant_s", self.board_direction_time_constant_s, 0.0, 10.0)
         require_range(where, "board_secant_min_mm", self.board_secant_min_mm, 1e-3, 100.0)
+        if self.board_direction not in ("normal", "push"):
+            raise ConfigError(f"{where}.board_direction: {self.board_direction!r} is not one of normal, push")
+        require_range(where, "board_direction_gate_deg", self.board_direction_gate_deg, 1.0, 180.0)
         require_range(where, "board_friction_comp", self.board_friction_comp, 0.0, 1.0)
 
 
@@ -488,7 +502,10 @@ class Pipeline:
         target. The contact's push direction is noisy (sensorless, a mesh's faces), and each
         jump of û would move the platform across the old line against the stiff servo."""
         d = self._board_dir
-        tau = self.cfg.control.board_direction_time_constant_s
+        cc = self.cfg.control
+        tau = cc.board_direction_time_constant_s
+        if d is not None and float(d @ target) < math.cos(math.radians(cc.board_direction_gate_deg)):
+            target = d  # not a push this display follows (see board_direction_gate_deg)
         if d is None or tau <= 0.0:
             d = target.copy()
         else:
@@ -517,6 +534,8 @@ class Pipeline:
         there, rank 1 along its normal, so that the finger meets the tissue, not a hard skin,
         before the contact is detected."""
         if contact is not None and k_inv_target is not None:
+            if self.cfg.control.board_direction == "normal":
+                return k_inv_target, R @ contact.normal
             fx, fy, fz = float(f_world[0]), float(f_world[1]), float(f_world[2])
             fn = math.sqrt(fx * fx + fy * fy + fz * fz)
             return k_inv_target, np.array([-fx / fn, -fy / fn, -fz / fn])
@@ -566,7 +585,8 @@ class Pipeline:
                     self._board_hold = (k_inv_target, R.T @ s_task)
                 k_task = board.stiffness_along(comp.k_inv, s_task)
             if sk is not None and math.isfinite(k_task):
-                b = board.task_damping_n_s_mm(k_task, cc.board_mass_kg, cc.board_zeta)
+                b = board.task_damping_n_s_mm(k_task, cc.board_mass_kg,
+                                              cc.board_zeta if contact is not None else cc.board_free_zeta)
                 u = board.secant_link_direction(self.kin.ik, self.h_d, self._ell_rest, s_task, h[:3] - self.h_d[:3],
                                                 cc.board_secant_min_mm)
                 soft, ks, ds = board.link_soft_direction(J, s_task, k_task, b, u)

@@ -57,8 +57,9 @@ def run(out: Path, quick: bool) -> dict:
     rows, metrics_out = [], {}
     for sensing, mode in RUNS:
         s, m = runs[0][1][(sensing, mode)]
-        lat = edge_latency(s, m["k_smooth"], CASE.diameter_mm)
-        lat_kd = edge_latency(s, np.where(s.in_contact, s.k_target, np.nan), CASE.diameter_mm)
+        ok = s is not None and m["k_smooth"] is not None
+        lat = edge_latency(s, m["k_smooth"], CASE.diameter_mm) if ok else []
+        lat_kd = edge_latency(s, np.where(s.in_contact, s.k_target, np.nan), CASE.diameter_mm) if s is not None else []
         finite = [v for v in lat if v == v]
         finite_kd = [v for v in lat_kd if v == v]
         m = per_case[f"{CASE.label}, {sensing}, {mode}"] | {"edge_latency_s": lat, "edge_latency_k_d_s": lat_kd}
@@ -66,6 +67,8 @@ def run(out: Path, quick: bool) -> dict:
         why = (f"the worst pass peaks at {m['worst_peak_pct']:.0f} % of 0.15 N/mm, {m['max_abs_position_error_mm']:.1f} mm "
                f"from the centre; the lump's full-weight width is 3 mm (0.3 s at 10 mm/s), and the platform must sink "
                f"from Δ = f/K_bg = 16.7 mm toward 3.3 mm within it")
+        if m.get("error"):
+            why = m["error"]
         rows += [
             row(f"{sensing}, {mode}: peak (worst pass)", m["worst_peak_pct"], "% of 0.15 N/mm", paper="—",
                 target=f"≥ {TARGET_PCT:g} %", met=m["worst_peak_pct"] >= TARGET_PCT, why=why),

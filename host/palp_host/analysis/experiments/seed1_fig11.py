@@ -51,7 +51,15 @@ def measured_lag(t_s: np.ndarray, realized: np.ndarray, model: np.ndarray) -> fl
 def run_one(out: Path, quick: bool, sensing: str, mode: str) -> dict:
     stem = f"seed1-fig11-{sensing}-{mode}"
     log = out / f"{stem}.mcap"
-    summary = common.run_scenario(scenario_for(quick, sensing, mode), log)
+    try:
+        summary = common.run_scenario(scenario_for(quick, sensing, mode), log)
+    except common.ExperimentError as exc:
+        if mode != "board":
+            raise
+        nan = float("nan")  # the session failed: NaN metrics with the reason, the other runs still report
+        return {"summary": {"error": str(exc)}, "log": None, "series": None, "peak_raw": nan, "peak_smooth": nan,
+                "lag_s": nan, "lag_kd_s": nan, "error": {"rms_pct": nan}, "error_host": {"rms_pct": nan},
+                "failed": str(exc)}
     s = common.read_series(log)
     sel = pressing(s)
     if sel.sum() < 100:
@@ -73,9 +81,10 @@ def run_one(out: Path, quick: bool, sensing: str, mode: str) -> dict:
 
 def run(out: Path, quick: bool) -> dict:
     runs = {key: run_one(out, quick, *key) for key in RUNS}
-    r0 = runs[("sensorless", "board")]
+    shown = "board" if runs[("sensorless", "board")]["series"] is not None else "fast"
+    r0 = runs[("sensorless", shown)]
     fig = draw(TRIP, r0["series"], r0["sel"], r0["k_model"], r0["k_true"], r0["k_smooth"], out, "seed1-fig11",
-               "Fig. 11 (seed 1): compliance display, K 0.5–1.0 N/mm, sensorless, board render mode (plant truth)",
+               f"Fig. 11 (seed 1): compliance display, K 0.5–1.0 N/mm, sensorless, {shown} render mode (plant truth)",
                k_label="realized, plant truth")
     rows = []
     for (sensing, mode), r in runs.items():
@@ -83,6 +92,8 @@ def run(out: Path, quick: bool) -> dict:
         why_peak = (f"the peak shows as {r['peak_smooth']:.3f} N/mm; K_d at the detected point lags the model by "
                     f"{r['lag_kd_s']:.3f} s (the detection part) and the realized stiffness by {r['lag_s']:.3f} s, "
                     "while Eq. 17's peak (s_p^¼ = 3.8 mm) takes 0.38 s to cross at 10 mm/s")
+        if r.get("failed"):
+            why_peak = r["failed"]
         rows += [
             row(f"{sensing}, {mode}: peak realized stiffness (51 ms median)", r["peak_smooth"], "N/mm",
                 paper="≈ 1.0 (K_max)", target=f"≥ {TARGET_PEAK_N_PER_MM:g}",
@@ -97,7 +108,7 @@ def run(out: Path, quick: bool) -> dict:
     return result(EXPERIMENT, quick=quick, rows=rows,
                   metrics={f"{k[0]}/{k[1]}": {n: r[n] for n in keep} for k, r in runs.items()}
                   | {"smooth_samples": SMOOTH_SAMPLES, "lag_window_s": LAG_WINDOW_S},
-                  figures=[fig], logs=[r["log"] for r in runs.values()], sessions=[r["summary"] for r in runs.values()],
+                  figures=[fig], logs=[r["log"] for r in runs.values() if r["log"]], sessions=[r["summary"] for r in runs.values()],
                   notes=["Model = Eq. 17 at the plant's true contact point; realized = the plant's true finger "
                          "force over the platform's true displacement; samples with the true force ≥ 0.6 N and a "
                          "detected contact (press ramps excluded).",

@@ -125,7 +125,7 @@ def draw(runs: dict, plan_t, out: Path) -> str:
         ax = fig.add_subplot(2, 2, i + 1)
         _, a, b = next(p for p in plan_t if p[0] == f)
         for (sensing, mode), (s, k_true, _) in runs.items():
-            if sensing != "ft":
+            if sensing != "ft" or s is None:
                 continue
             t_tare = _tare_time(s)
             sel = (s.t_s - t_tare >= a) & (s.t_s - t_tare < b)
@@ -174,7 +174,15 @@ def touch(s: common.Series, home_mm: np.ndarray) -> dict:
 
 def run_one(plan_t, sensing: str, mode: str, out: Path):
     log = out / f"seed2-fig11-{sensing}-{mode}.mcap"
-    summary = common.run_scenario(scenario(plan_t, sensing, mode), log, make_schedule(plan_t))
+    try:
+        summary = common.run_scenario(scenario(plan_t, sensing, mode), log, make_schedule(plan_t))
+    except common.ExperimentError as exc:
+        if mode != "board":
+            raise
+        nan = math.nan  # the session failed: NaN metrics with the reason, the other runs still report
+        return ({"error": str(exc), "touch": {"force_n": nan, "displacement_mm": nan, "k_true_n_per_mm": nan}},
+                log, None, None, [{"f_hz": f, "gain": nan, "phase_deg": nan, "error_pct": nan, "n": 0}
+                                  for f, _, _ in plan_t])
     s = common.read_series(log)
     home = rendering.true_home_mm(s, log)
     k_true = rendering.truth_stiffness(s.true_force_n, s.true_h, home)
@@ -189,7 +197,8 @@ def run(out: Path, quick: bool) -> dict:
         summary, log, s, k_true, res = run_one(plan_t, sensing, mode, out)
         runs[(sensing, mode)] = (s, k_true, res)
         summaries.append(summary)
-        logs.append(str(log))
+        if s is not None:
+            logs.append(str(log))
         f3 = metrics.minus_3db_frequency([r["f_hz"] for r in res], [r["gain"] for r in res])
         per_run[f"{sensing}/{mode}"] = {"per_frequency": res, "minus_3db_hz": f3, "touch": summary["touch"]}
     fig = draw(runs, plan_t, out)

@@ -123,7 +123,8 @@ def analyse(s: common.Series, case: Case, home_mm: np.ndarray | None = None) -> 
         if np.isfinite(p["peak"]):
             res.append(p | {"peak_pct": 100.0 * p["peak"] / K_LUMP, "direction": "+x" if x[b - 1] > x[a] else "−x"})
     if not res:
-        raise common.ExperimentError(f"{case.label}: no pass over the lump with contact")
+        return failed(f"{case.label}: no pass over the lump with the finger pressing (≥ {0.9 * FORCE_N:g} N) in "
+                      "contact", k)
     worst = min(res, key=lambda r: r["peak_pct"])
     background = k[np.isfinite(x) & (np.abs(x - c) >= r + 8.0)]
     background = background[np.isfinite(background)]
@@ -136,6 +137,14 @@ def analyse(s: common.Series, case: Case, home_mm: np.ndarray | None = None) -> 
             "contrast": float((peaks.min() - bg_median) / bg_noise) if bg_noise > 0 else float("nan")}
 
 
+def failed(why: str, k: np.ndarray | None = None) -> dict:
+    """The metrics of a run that gave none (a session that faulted, no pass over the lump): NaN,
+    with the reason, so the other runs still report (a miss is a result)."""
+    nan = float("nan")
+    return {"passes": [], "worst_peak_pct": nan, "max_abs_position_error_mm": nan, "k_smooth": k,
+            "background_median_n_per_mm": nan, "background_noise_n_per_mm": nan, "contrast": nan, "error": why}
+
+
 def draw(runs, out: Path, name: str = "seed2-fig12", title: str = "Fig. 12 (seed 2): recognition of a virtual lump") -> str:
     """One column per case: (i) the realized stiffness (plant truth, raw) of every run, (ii) the
     finger's trajectory. ``runs``: [(case, {(sensing, mode): (series, analysis)})]."""
@@ -146,6 +155,8 @@ def draw(runs, out: Path, name: str = "seed2-fig12", title: str = "Fig. 12 (seed
     for j, (case, by_run) in enumerate(runs):
         ax = axes[0, j]
         for key, (s, m) in by_run.items():
+            if s is None or m["k_smooth"] is None:
+                continue
             ax.plot(s.t_s, m["k_smooth"], "-", color=style.get(key, "k"), lw=0.6, label=f"{key[0]}, {key[1]}")
         ax.axhline(K_LUMP, color="k", ls="--", lw=0.8)
         ax.axhline(0.8 * K_LUMP, color="0.5", ls=":", lw=0.8)
@@ -155,7 +166,7 @@ def draw(runs, out: Path, name: str = "seed2-fig12", title: str = "Fig. 12 (seed
         ax.legend(fontsize=6)
         ax.grid(alpha=0.3)
         ax = axes[1, j]
-        s = next(iter(by_run.values()))[0]
+        s = next(v[0] for v in by_run.values() if v[0] is not None)
         ax.plot(s.t_s, s.true_point_mm[:, 0], "k-", lw=1.0, label="finger x (true)")
         ax.axhspan(-case.diameter_mm / 2, case.diameter_mm / 2, color="C0", alpha=0.15, label="lump")
         ax.set_xlabel("time [s]")
@@ -175,7 +186,15 @@ def run_cases(cases, out: Path, quick: bool) -> tuple[list, list, list, dict]:
         by_run = {}
         for sensing, mode in RUNS:
             log = out / f"{case.stem}-{sensing}-{mode}.mcap"
-            sessions.append(common.run_scenario(scenario(case, quick, sensing, mode), log))
+            try:
+                sessions.append(common.run_scenario(scenario(case, quick, sensing, mode), log))
+            except common.ExperimentError as exc:
+                if mode != "board":
+                    raise
+                by_run[(sensing, mode)] = (None, failed(str(exc)))
+                per_case[f"{case.label}, {sensing}, {mode}"] = {k: v for k, v in by_run[(sensing, mode)][1].items()
+                                                               if k != "k_smooth"}
+                continue
             s = common.read_series(log)
             m = analyse(s, case, rendering.true_home_mm(s, log))
             by_run[(sensing, mode)] = (s, m)
@@ -202,6 +221,8 @@ def run(out: Path, quick: bool) -> dict:
                       " (the fast model's ω = √(K/m_v) is 10–22 rad/s over 0.03–0.15 N/mm)." if mode == "fast" else
                       " (board: the servo's soft direction follows K_d at once; what lags is contact detection "
                       "and the moving mass)."))
+            if m.get("error"):
+                why = m["error"]
             rows.append(row(f"{case.label}, {sensing}, {mode}: peak (worst pass)", m["worst_peak_pct"],
                             "% of 0.15 N/mm", paper=paper, target=f"≥ {TARGET_PCT:g} %",
                             met=m["worst_peak_pct"] >= TARGET_PCT, why=why))

@@ -32,6 +32,8 @@ ZETAS = (0.25, 1.0)
 MASSES_KG = (0.03, 0.1, 0.3)
 QUICK_STIFFNESS = (0.03, 1.0)
 QUICK_ZETAS = (1.0,)
+BOARD_ZETAS = (0.1, 0.3, 1.0)
+QUICK_BOARD_ZETAS = (0.3,)
 QUICK_MASSES_KG = (0.3,)
 PAPER_B_OVER_C_S = 410.0 / 1400.0
 PAPER_A_OVER_C_S2 = 38.0 / 1400.0
@@ -185,12 +187,13 @@ def draw(points: list[dict], out: Path) -> str:
 def run(out: Path, quick: bool) -> dict:
     ks = QUICK_STIFFNESS if quick else STIFFNESS
     zetas = QUICK_ZETAS if quick else ZETAS
+    board_zetas = QUICK_BOARD_ZETAS if quick else BOARD_ZETAS
     masses = QUICK_MASSES_KG if quick else MASSES_KG
     points, sessions = [], []
     for rig in ("sensorless", "ft"):
         for k in ks:
             plan = ([("paper", 1.0, 0.0)] + [("fast", z, m) for m in masses for z in zetas]
-                    + [("board", z, rendering.BOARD_MASS_KG) for z in zetas])
+                    + [("board", z, rendering.BOARD_MASS_KG) for z in board_zetas])
             for mode, z, m in plan:
                 p = measure(rig, k, mode, z, out, m if mode != "paper" else rendering.FAST_MASS_KG)
                 if p.pop("summary", None) is not None:
