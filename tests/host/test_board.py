@@ -245,3 +245,13 @@ def test_a_push_direction_beyond_the_gate_is_not_followed(rig):
 def test_an_unknown_board_direction_is_named():
     with pytest.raises(ConfigError, match="pipeline.control.board_direction: 'sideways'"):
         from_dict(PipelineConfig, {"control": {"render_mode": "board", "board_direction": "sideways"}}, "pipeline")
+
+
+def test_the_board_defaults_are_the_experiments_preset():
+    from palp_host.analysis.experiments import rendering
+
+    cc = from_dict(PipelineConfig, {"control": {"render_mode": "board"}}, "pipeline").control
+    assert (cc.board_zeta, cc.board_mass_kg, cc.board_k_soft_max_n_mm, cc.board_friction_comp,
+            cc.board_direction_time_constant_s) == (rendering.BOARD_ZETA, rendering.BOARD_MASS_KG,
+                                                   rendering.BOARD_K_SOFT_MAX_N_MM, rendering.BOARD_FRICTION_COMP,
+                                                   rendering.BOARD_DIRECTION_TIME_CONSTANT_S)

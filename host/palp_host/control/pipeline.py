@@ -97,7 +97,7 @@ class ControlConfig:
     # Board mode (render_mode = "board", docs/RENDERING.md): the board's servo renders the
     # stiffness along one soft link direction at its tick rate; the host sends û, k_soft, d_soft.
     # Task damping along the soft direction b = 2 ζ √(K m): this ζ and this mass (kg).
-    board_zeta: float = 1.0
+    board_zeta: float = 0.3
     board_mass_kg: float = 0.3
     # ζ while no contact is reported: the untouched platform springing back from a release
     # should settle, not ring (no finger damps it then).
@@ -124,7 +124,7 @@ class ControlConfig:
     # What s is rendered about in contact: "normal" (the contact's surface normal: a lateral push,
     # the pad's friction, meets the stiff servo) or "push" (opposite the operator's force).
     board_direction: str = "normal"
-    board_direction_time_constant_s: float = 0.05
+    board_direction_time_constant_s: float = 0.1
     board_secant_min_mm: float = 1.0
     # A push direction further than this from the filtered one (deg) is not followed: a real push
     # turns through the filter, while the inertia an F/T sensor reads in a rebound can point
@@ -134,7 +134,7 @@ class ControlConfig:
     # Coulomb (and Stribeck) friction at the observer's filtered link speed, as force
     # feed-forward (an impedance display feels the cylinders' friction; 0 = off, and off
     # without a calibration).
-    board_friction_comp: float = 0.0
+    board_friction_comp: float = 0.7
 
     def refmodel_config(self) -> RefModelConfig:
         return RefModelConfig(self.a, self.b, self.c, self.render_mode, self.render_omega_rad_s, self.render_zeta,
