@@ -523,6 +523,14 @@ class Pipeline:
         lim = 0.5 * self.cfg.contact.off_threshold_n
         return float(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]) < lim * lim
 
+    def _estimates(self, tel, h, iters: int, J, F_e, w_ext, wrench_world, contact, k_target: float, k_xyz,
+                   realized: float, depth: float) -> dict:
+        """The Cycle's fields up to the set-point (the compiled and the board cycles')."""
+        return dict(seq=int(getattr(tel, "seq", 0)), t_us=int(getattr(tel, "t_us", 0)), h=h.copy(), fk_iterations=iters,
+                    J=J, F_e=F_e, w_ext=w_ext, wrench_world=wrench_world, contact=contact, k_target=k_target,
+                    k_xyz=k_xyz.copy(), k_inv=self.compliance.k_inv.copy(), realized_stiffness=realized,
+                    depth_mm=depth)
+
     def _board_target(self, contact, k_inv_target, R, f_world) -> tuple[np.ndarray, np.ndarray]:
         """The compliance (3×3 mm/N, world) the board mode renders and the outward direction
         (world) it is rendered about: in contact, the allocator's K⁻¹ and the direction opposite
@@ -610,20 +618,7 @@ class Pipeline:
                 force_ff = force_ff + board.friction_comp_n(soft, self.observer.link_speed_mm_s, cal,
                                                             cc.board_friction_comp)
         return Cycle(
-            seq=int(getattr(tel, "seq", 0)),
-            t_us=int(getattr(tel, "t_us", 0)),
-            h=h.copy(),
-            fk_iterations=iters,
-            J=J,
-            F_e=F_e,
-            w_ext=w_ext,
-            wrench_world=wrench_world,
-            contact=contact,
-            k_target=k_target,
-            k_xyz=k_xyz.copy(),
-            k_inv=comp.k_inv.copy(),
-            realized_stiffness=realized,
-            depth_mm=depth,
+            **self._estimates(tel, h, iters, J, F_e, w_ext, wrench_world, contact, k_target, k_xyz, realized, depth),
             h_r=self.h_d.copy(),
             h_cmd=self.h_d.copy(),
             hdot_cmd=np.zeros(6),
@@ -706,20 +701,7 @@ class Pipeline:
                                       self.kin._bc, out, self._J_cmd, self._len6)
         force_ff = self._force_ff(F_e, self._J_cmd)
         return Cycle(
-            seq=int(getattr(tel, "seq", 0)),
-            t_us=int(getattr(tel, "t_us", 0)),
-            h=h.copy(),
-            fk_iterations=iters,
-            J=J,
-            F_e=F_e,
-            w_ext=w_ext,
-            wrench_world=wrench_world,
-            contact=contact,
-            k_target=k_target,
-            k_xyz=k_xyz.copy(),
-            k_inv=comp.k_inv.copy(),
-            realized_stiffness=realized,
-            depth_mm=depth,
+            **self._estimates(tel, h, iters, J, F_e, w_ext, wrench_world, contact, k_target, k_xyz, realized, depth),
             h_r=out[0],
             h_cmd=out[1],
             hdot_cmd=out[2],

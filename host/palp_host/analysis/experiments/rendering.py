@@ -27,40 +27,33 @@ MODEL_MASS_KG = 0.13
 """Seed 2's breast model, which rides above the F/T sensor: the F/T reading carries its inertia."""
 
 
+def _table(mode: str, **keys) -> str:
+    """A ``[control]`` table: render_mode, then the keys in order (numbers as Python prints them)."""
+    return f"[control]\nrender_mode = \"{mode}\"\n" + "".join(f"{k} = {v}\n" for k, v in keys.items())
+
+
 def control_table(mode: str, ft_model_mass_kg: float = 0.0, zeta: float = FAST_ZETA,
                   mass_kg: float = FAST_MASS_KG) -> str:
     """The scenario's ``[control]`` table for ``mode``; ``ft_model_mass_kg`` is the mass above an
     F/T sensor (its inertia is compensated in the fast mode)."""
     if mode == "paper":
-        return "[control]\nrender_mode = \"paper\"\n"
+        return _table("paper")
     if mode == "board":
         return board_table()
     if mode != "fast":
         raise ValueError(f"render mode {mode!r} is not one of {', '.join(MODES)}")
-    return f"""[control]
-render_mode = "fast"
-render_omega_rad_s = {FAST_OMEGA_MAX_RAD_S}
-render_mass_kg = {mass_kg}
-render_zeta = {zeta}
-k_inv_time_constant_s = {FAST_K_INV_TIME_CONSTANT_S}
-inertia_comp_kg = {ft_model_mass_kg}
-"""
+    return _table("fast", render_omega_rad_s=FAST_OMEGA_MAX_RAD_S, render_mass_kg=mass_kg, render_zeta=zeta,
+                  k_inv_time_constant_s=FAST_K_INV_TIME_CONSTANT_S, inertia_comp_kg=ft_model_mass_kg)
 
 
 def board_table(zeta: float = BOARD_ZETA, mass_kg: float = BOARD_MASS_KG,
                 k_soft_max_n_mm: float = BOARD_K_SOFT_MAX_N_MM, friction_comp: float = BOARD_FRICTION_COMP) -> str:
-    """The board mode's ``[control]`` table: the damping along the soft direction b = 2ζ√(K m)
-    and the cap on the link-space k_soft (the F/T rig's model inertia is not compensated: the
-    finger feels the moving mass in an impedance display)."""
-    return f"""[control]
-render_mode = "board"
-board_zeta = {zeta}
-board_mass_kg = {mass_kg}
-board_k_soft_max_n_mm = {k_soft_max_n_mm}
-k_inv_time_constant_s = {BOARD_K_INV_TIME_CONSTANT_S}
-board_friction_comp = {friction_comp}
-board_direction_time_constant_s = {BOARD_DIRECTION_TIME_CONSTANT_S}
-"""
+    """The board mode's ``[control]`` table: the damping along the soft direction b = 2ζ√(K m),
+    the cap on the link-space k_soft and the friction compensation (the F/T rig's model inertia
+    is not compensated: the finger feels the moving mass in an impedance display)."""
+    return _table("board", board_zeta=zeta, board_mass_kg=mass_kg, board_k_soft_max_n_mm=k_soft_max_n_mm,
+                  k_inv_time_constant_s=BOARD_K_INV_TIME_CONSTANT_S, board_friction_comp=friction_comp,
+                  board_direction_time_constant_s=BOARD_DIRECTION_TIME_CONSTANT_S)
 
 
 MODE_COLOURS = {"paper": "C0", "fast": "C3", "board": "C2"}
