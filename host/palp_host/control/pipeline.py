@@ -64,6 +64,22 @@ class PipelineError(ValueError):
     """Telemetry the cycle cannot use (wrong shape, missing wrench in F/T mode, bad dt)."""
 
 
+_BOARD_RANGES = (  # [control] board_* keys: (name, min, max)
+    ("board_zeta", 0.0, 10.0),
+    ("board_mass_kg", 0.0, 10.0),
+    ("board_free_zeta", 0.0, 10.0),
+    ("board_k_soft_max_n_mm", 1e-4, 40.0),
+    ("board_d_soft_max_n_s_mm", 0.0, 1.0),
+    ("board_kp_n_mm", 0.0, 40.0),
+    ("board_hold_time_constant_s", 0.05, 1e4),
+    ("board_soft_within_mm", 1e-3, 100.0),
+    ("board_direction_time_constant_s", 0.0, 10.0),
+    ("board_secant_min_mm", 1e-3, 100.0),
+    ("board_direction_gate_deg", 1.0, 180.0),
+    ("board_friction_comp", 0.0, 1.0),
+)
+
+
 @dataclass(frozen=True)
 class ControlConfig:
     """``[control]``: Eq. 5's A, B, C, the home pose H_d and the compliance smoothing limits."""
@@ -147,20 +163,10 @@ class ControlConfig:
         require_range(where, "force_ff_gain", self.force_ff_gain, 0.0, 1.0)
         require_range(where, "inertia_comp_kg", self.inertia_comp_kg, 0.0, 10.0)
         require_range(where, "accel_ff_kg", self.accel_ff_kg, 0.0, 10.0)
-        require_range(where, "board_zeta", self.board_zeta, 0.0, 10.0)
-        require_range(where, "board_mass_kg", self.board_mass_kg, 0.0, 10.0)
-        require_range(where, "board_free_zeta", self.board_free_zeta, 0.0, 10.0)
-        require_range(where, "board_k_soft_max_n_mm", self.board_k_soft_max_n_mm, 1e-4, 40.0)
-        require_range(where, "board_d_soft_max_n_s_mm", self.board_d_soft_max_n_s_mm, 0.0, 1.0)
-        require_range(where, "board_kp_n_mm", self.board_kp_n_mm, 0.0, 40.0)
-        require_range(where, "board_hold_time_constant_s", self.board_hold_time_constant_s, 0.05, 1e4)
-        require_range(where, "board_soft_within_mm", self.board_soft_within_mm, 1e-3, 100.0)
-        require_range(where, "board_direction_time_constant_s", self.board_direction_time_constant_s, 0.0, 10.0)
-        require_range(where, "board_secant_min_mm", self.board_secant_min_mm, 1e-3, 100.0)
+        for key, lo, hi in _BOARD_RANGES:
+            require_range(where, key, getattr(self, key), lo, hi)
         if self.board_direction not in ("normal", "push"):
             raise ConfigError(f"{where}.board_direction: {self.board_direction!r} is not one of normal, push")
-        require_range(where, "board_direction_gate_deg", self.board_direction_gate_deg, 1.0, 180.0)
-        require_range(where, "board_friction_comp", self.board_friction_comp, 0.0, 1.0)
 
 
 @dataclass(frozen=True)
