@@ -11,6 +11,11 @@ One ``Pipeline.step(tel, dt_s)`` per telemetry frame (1 kHz):
   G_r(H_r) → h_cmd, ḣ_cmd             reference model (shapes the closed loop, Eq. 5)
   IK(h_cmd) → ℓ_ref, J(h_cmd)·ḣ_cmd → velocity feed-forward, force feed-forward
 
+Board render mode (``[control] render_mode = "board"``, control/board.py): after the allocation
+the cycle holds ℓ_ref = IK(H_d) with no velocity feed-forward and computes the board servo's soft
+direction û, k_soft and d_soft instead of the compliance and reference-model steps
+(``_board_cycle``, the same for the numpy and the numba cycle).
+
 No I/O, no logging, no clock: the session (#7) owns those. Deterministic: the same telemetry
 sequence and dt give the same Cycle outputs bit for bit (replay depends on it).
 

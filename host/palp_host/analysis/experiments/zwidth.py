@@ -184,17 +184,47 @@ def draw(points: list[dict], out: Path) -> str:
     return common.save_figure(fig, out / "zwidth.png")
 
 
+REUSE_ENV = "PALP_ZWIDTH_REUSE"
+"""An earlier zwidth JSON whose paper and fast points are taken instead of rerun (those modes are
+bit-identical across this change; the board points are always measured)."""
+
+
+def _reusable_points(quick: bool) -> tuple[dict, str]:
+    import json
+    import os
+
+    path = os.environ.get(REUSE_ENV)
+    if not path:
+        return {}, ""
+    old = json.loads(Path(path).read_text(encoding="utf-8"))
+    if bool(old.get("quick")) != quick:
+        return {}, ""
+    pts = {}
+    for p in old["metrics"]["points"]:
+        if p["mode"] in ("paper", "fast"):
+            p = {k: (math.nan if v is None else v) for k, v in p.items()}
+            pts[(p["rig"], p["mode"], p["k_n_per_mm"], p["zeta"], p["mass_kg"] if p["mode"] == "fast" else None)] = p
+    return pts, (f"The paper and fast points ({len(pts)}) are those of the earlier run in {Path(path).name} "
+                 f"({REUSE_ENV}): both modes are bit-identical across the board mode's change; the board "
+                 "points were measured in this run.")
+
+
 def run(out: Path, quick: bool) -> dict:
     ks = QUICK_STIFFNESS if quick else STIFFNESS
     zetas = QUICK_ZETAS if quick else ZETAS
     board_zetas = QUICK_BOARD_ZETAS if quick else BOARD_ZETAS
     masses = QUICK_MASSES_KG if quick else MASSES_KG
     points, sessions = [], []
+    reused, reuse_note = _reusable_points(quick)
     for rig in ("sensorless", "ft"):
         for k in ks:
             plan = ([("paper", 1.0, 0.0)] + [("fast", z, m) for m in masses for z in zetas]
                     + [("board", z, rendering.BOARD_MASS_KG) for z in board_zetas])
             for mode, z, m in plan:
+                key = (rig, mode, k, z, m if mode == "fast" else None)
+                if key in reused:
+                    points.append(reused[key])
+                    continue
                 p = measure(rig, k, mode, z, out, m if mode != "paper" else rendering.FAST_MASS_KG)
                 if p.pop("summary", None) is not None:
                     sessions.append({"scenario": f"{rig} {mode} K={k:g} zeta={z:g} m_v={m:g}"})
@@ -217,7 +247,8 @@ def run(out: Path, quick: bool) -> dict:
                          "An admittance display holds any commanded K (at high K it is position control); what "
                          "it realizes is capped by the link servos' own stiffness in series, so the largest "
                          "stable stiffness is the largest realized one among the stable points.",
-                         "Plant noise on, the plant's default non-nominal rig unit, calibrated by the default [calibration] mode = \"auto\"."])
+                         "Plant noise on, the plant's default non-nominal rig unit, calibrated by the default [calibration] mode = \"auto\"."]
+                  + ([reuse_note] if reuse_note else []))
 
 
 EXPERIMENT = Experiment("zwidth", "issue 16", "Z-width: stiffness × damping rendered without sustained oscillation", run)
