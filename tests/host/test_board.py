@@ -255,3 +255,11 @@ def test_the_board_defaults_are_the_experiments_preset():
             cc.board_direction_time_constant_s) == (rendering.BOARD_ZETA, rendering.BOARD_MASS_KG,
                                                    rendering.BOARD_K_SOFT_MAX_N_MM, rendering.BOARD_FRICTION_COMP,
                                                    rendering.BOARD_DIRECTION_TIME_CONSTANT_S)
+
+
+def test_beyond_the_travel_limit_a_wall_adds_to_k():
+    u = np.full(6, 0.7)  # |u| = 1.71, max |u_i| = 0.7: the link limit, 18/0.7 = 25.7 mm, and 30/1.71 = 17.5 mm
+    assert board.travel_limited_stiffness(0.03, u, -10.0, 25.0, 0.3) == 0.03
+    lim = 30.0 / np.linalg.norm(u)
+    k = board.travel_limited_stiffness(0.03, u, -20.0, 25.0, 0.3)
+    assert k * 20.0 == pytest.approx(0.03 * 20.0 + 0.3 * (20.0 - lim))

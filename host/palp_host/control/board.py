@@ -157,3 +157,21 @@ def friction_comp_n(u_hat: np.ndarray, v_mm_s: np.ndarray, cal, fraction: float)
     f = fraction * (np.asarray(cal.coulomb_n, dtype=float) * th + np.asarray(cal.stribeck_n, dtype=float) * st)
     u = np.asarray(u_hat, dtype=float)
     return u * float(u @ f)
+
+
+LINK_ERROR_LIMIT_MM = 18.0  # under the board's 20 mm clamp on a link's position error
+ALONG_ERROR_LIMIT_MM = 30.0  # under its 32.8 mm clamp on the error along û (palp_fw/kernels.py)
+
+
+def travel_limited_stiffness(k_task_n_mm: float, u: np.ndarray, delta_along_mm: float, travel_mm: float,
+                             wall_n_mm: float) -> float:
+    """The task stiffness to send for a push δ = −sᵀΔ along s: K up to the travel limit δ_lim =
+    min(travel, 18 mm / max|u_i|, 30 mm / |u|), beyond it the secant of K δ + k_wall (δ − δ_lim),
+    so that the force along s keeps rising where the board's spring input would clamp (the board's
+    spring is linear from the rest pose; the host updates its stiffness every cycle)."""
+    u = np.asarray(u, dtype=float)
+    d = -delta_along_mm  # inward push, mm
+    lim = min(travel_mm, LINK_ERROR_LIMIT_MM / float(np.abs(u).max()), ALONG_ERROR_LIMIT_MM / math.sqrt(float(u @ u)))
+    if d <= lim:
+        return k_task_n_mm
+    return k_task_n_mm + wall_n_mm * (d - lim) / d

@@ -82,6 +82,8 @@ _BOARD_RANGES = (  # [control] board_* keys: (name, min, max)
     ("board_secant_min_mm", 1e-3, 100.0),
     ("board_direction_gate_deg", 1.0, 180.0),
     ("board_friction_comp", 0.0, 1.0),
+    ("board_travel_mm", 1.0, 100.0),
+    ("board_wall_n_mm", 0.0, 10.0),
 )
 
 
@@ -156,6 +158,12 @@ class ControlConfig:
     # feed-forward (an impedance display feels the cylinders' friction; 0 = off, and off
     # without a calibration).
     board_friction_comp: float = 0.7
+    # Travel: beyond this push along s (mm), or before a link's error along û reaches 18 mm or the
+    # error along û 30 mm (the board clamps its spring's inputs at 20 and 32.8 mm), a wall of this
+    # stiffness (N/mm, task) adds to K, so a soft tissue bottoms out instead of the platform
+    # running into its stroke once the board's spring force saturates.
+    board_travel_mm: float = 25.0
+    board_wall_n_mm: float = 0.3
 
     def refmodel_config(self) -> RefModelConfig:
         return RefModelConfig(self.a, self.b, self.c, self.render_mode, self.render_omega_rad_s, self.render_zeta,
@@ -608,6 +616,8 @@ class Pipeline:
                                               cc.board_zeta if contact is not None else cc.board_free_zeta)
                 u = board.secant_link_direction(self.kin.ik, self.h_d, self._ell_rest, s_task, h[:3] - self.h_d[:3],
                                                 cc.board_secant_min_mm)
+                k_task = board.travel_limited_stiffness(k_task, u, float(s_task @ (h[:3] - self.h_d[:3])),
+                                                        cc.board_travel_mm, cc.board_wall_n_mm)
                 soft, ks, ds = board.link_soft_direction(J, s_task, k_task, b, u)
                 ks = min(ks, cc.board_k_soft_max_n_mm)
                 ds = min(ds, cc.board_d_soft_max_n_s_mm)
