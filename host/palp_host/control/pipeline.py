@@ -141,11 +141,11 @@ class ControlConfig:
     # session's home_tolerance_mm by default): the stiff servo's integral has then taken the
     # weight, and what its proportional term still carries along û is small.
     board_soft_within_mm: float = 0.1
-    # The soft task direction s (the admittance's direction K⁻¹f for a push along the operator's
-    # force) goes through a first-order filter with this time constant (s; 0 = none); û is the
-    # secant from the rest pose along s, at least this far (mm; control/board.secant_link_direction).
-    # What s is rendered about in contact: "normal" (the contact's surface normal: a lateral push,
-    # the pad's friction, meets the stiff servo) or "push" (opposite the operator's force).
+    # The soft task direction s (the admittance's direction K⁻¹d for a push along d, d below) goes
+    # through a first-order filter with this time constant (s; 0 = none); û is the secant from the
+    # rest pose along s, at least this far (mm; control/board.secant_link_direction).
+    # d in contact: "normal" (the contact's surface normal: a lateral push, the pad's friction,
+    # meets the stiff servo) or "push" (opposite the operator's force).
     board_direction: str = "normal"
     board_direction_time_constant_s: float = 0.1
     board_secant_min_mm: float = 1.0
