@@ -228,3 +228,16 @@ def test_lattice_percentile_equals_numpys_when_every_sample_is_detected():
 
     e = np.random.default_rng(3).random(777)
     assert lattice_percentile_mm(e, 99.0) == pytest.approx(np.percentile(e, 99.0), rel=1e-12)
+
+
+def test_minus_3db_search_does_not_pass_over_a_failed_fit():
+    f, g = [0.5, 1.0, 2.0, 3.0], [0.95, float("nan"), 0.5, 0.9]
+    assert math.isnan(metrics.minus_3db_frequency(f, g))
+    assert not metrics.gains_measured(g)
+    assert math.isnan(metrics.minus_3db_frequency([0.5, 2.0, 3.0], [0.9, float("nan"), 0.8]))
+
+
+def test_a_nan_after_the_crossing_does_not_hide_it():
+    assert metrics.minus_3db_frequency([1.0, 10.0, 20.0], [1.0, 0.5, float("nan")]) == pytest.approx(
+        metrics.minus_3db_frequency([1.0, 10.0], [1.0, 0.5]))
+    assert metrics.gains_measured([1.0, 0.9])

@@ -11,6 +11,11 @@ One ``Pipeline.step(tel, dt_s)`` per telemetry frame (1 kHz):
   G_r(H_r) → h_cmd, ḣ_cmd             reference model (shapes the closed loop, Eq. 5)
   IK(h_cmd) → ℓ_ref, J(h_cmd)·ḣ_cmd → velocity feed-forward, force feed-forward
 
+Board render mode (``[control] render_mode = "board"``, control/board.py): after the allocation
+the cycle holds ℓ_ref = IK(H_d) with no velocity feed-forward and computes the board servo's soft
+direction û, k_soft and d_soft instead of the compliance and reference-model steps
+(``_board_cycle``, the same for the numpy and the numba cycle).
+
 No I/O, no logging, no clock: the session (#7) owns those. Deterministic: the same telemetry
 sequence and dt give the same Cycle outputs bit for bit (replay depends on it).
 
@@ -39,6 +44,7 @@ import numpy as np
 
 from palp_common.config import ConfigError, require_range
 from palp_common.rig import RigConfig
+from palp_host.control import board
 from palp_host.control.compliance import Compliance, ComplianceConfig, realized_stiffness
 from palp_host.control.contact import Contact, ContactConfig, ContactDetector
 from palp_host.control.kinematics import (
@@ -61,6 +67,24 @@ __all__ = ["ControlConfig", "Cycle", "Pipeline", "PipelineConfig", "PipelineErro
 
 class PipelineError(ValueError):
     """Telemetry the cycle cannot use (wrong shape, missing wrench in F/T mode, bad dt)."""
+
+
+_BOARD_RANGES = (  # [control] board_* keys: (name, min, max)
+    ("board_zeta", 0.0, 10.0),
+    ("board_mass_kg", 0.0, 10.0),
+    ("board_free_zeta", 0.0, 10.0),
+    ("board_k_soft_max_n_mm", 1e-4, 40.0),
+    ("board_d_soft_max_n_s_mm", 0.0, 1.0),
+    ("board_kp_n_mm", 0.0, 40.0),
+    ("board_hold_time_constant_s", 0.05, 1e4),
+    ("board_soft_within_mm", 1e-3, 100.0),
+    ("board_direction_time_constant_s", 0.0, 10.0),
+    ("board_secant_min_mm", 1e-3, 100.0),
+    ("board_direction_gate_deg", 1.0, 180.0),
+    ("board_friction_comp", 0.0, 1.0),
+    ("board_travel_mm", 1.0, 100.0),
+    ("board_wall_n_mm", 0.0, 10.0),
+)
 
 
 @dataclass(frozen=True)
@@ -93,6 +117,53 @@ class ControlConfig:
     inertia_comp_kg: float = 0.0
     # Acceleration feed-forward to the link servos: this mass per link (kg) × J·ḧ_cmd, 0 = off.
     accel_ff_kg: float = 0.0
+    # Board mode (render_mode = "board", docs/RENDERING.md): the board's servo renders the
+    # stiffness along one soft link direction at its tick rate; the host sends û, k_soft, d_soft.
+    # Task damping along the soft direction b = 2 ζ √(K m): this ζ and this mass (kg).
+    board_zeta: float = 0.3
+    board_mass_kg: float = 0.3
+    # ζ while no contact is reported: the untouched platform springing back from a release
+    # should settle, not ring (no finger damps it then).
+    board_free_zeta: float = 1.0
+    # Caps on what is sent (link space): above the cap the board's own servo gain is the stiffer.
+    board_k_soft_max_n_mm: float = 0.6
+    board_d_soft_max_n_s_mm: float = 0.05
+    # The load along û that the board's stiff servo carried in its proportional term when the soft
+    # direction starts (the integral keeps only its own share): this kp (N/mm, the board's
+    # x_kp_n_mm) × the link error along û, sent as force feed-forward, then integrated along û
+    # with the integral gain k_soft / board_hold_time_constant_s while nobody touches (no contact,
+    # and the force below half the contact's off threshold), so the untouched platform rests at
+    # H_d however the weight's share along û changes (stable for a time constant well above
+    # m/d_soft, ~0.1 s).
+    board_kp_n_mm: float = 0.6
+    board_hold_time_constant_s: float = 0.3
+    # The soft direction starts once the tared platform rests within this of H_d (mm; the
+    # session's home_tolerance_mm by default): the stiff servo's integral has then taken the
+    # weight, and what its proportional term still carries along û is small.
+    board_soft_within_mm: float = 0.1
+    # The soft task direction s (the admittance's direction K⁻¹d for a push along d, d below) goes
+    # through a first-order filter with this time constant (s; 0 = none); û is the secant from the
+    # rest pose along s, at least this far (mm; control/board.secant_link_direction).
+    # d in contact: "normal" (the contact's surface normal: a lateral push, the pad's friction,
+    # meets the stiff servo) or "push" (opposite the operator's force).
+    board_direction: str = "normal"
+    board_direction_time_constant_s: float = 0.1
+    board_secant_min_mm: float = 1.0
+    # A push direction further than this from the filtered one (deg) is not followed: a real push
+    # turns through the filter, while the inertia an F/T sensor reads in a rebound can point
+    # anywhere.
+    board_direction_gate_deg: float = 45.0
+    # Friction compensation along the soft direction: this fraction of the calibrated unit's
+    # Coulomb (and Stribeck) friction at the observer's filtered link speed, as force
+    # feed-forward (an impedance display feels the cylinders' friction; 0 = off, and off
+    # without a calibration).
+    board_friction_comp: float = 0.7
+    # Travel: beyond this push along s (mm), or before a link's error along û reaches 18 mm or the
+    # error along û 30 mm (the board clamps its spring's inputs at 20 and 32.8 mm), a wall of this
+    # stiffness (N/mm, task) adds to K, so a soft tissue bottoms out instead of the platform
+    # running into its stroke once the board's spring force saturates.
+    board_travel_mm: float = 25.0
+    board_wall_n_mm: float = 0.3
 
     def refmodel_config(self) -> RefModelConfig:
         return RefModelConfig(self.a, self.b, self.c, self.render_mode, self.render_omega_rad_s, self.render_zeta,
@@ -105,6 +176,10 @@ class ControlConfig:
         require_range(where, "force_ff_gain", self.force_ff_gain, 0.0, 1.0)
         require_range(where, "inertia_comp_kg", self.inertia_comp_kg, 0.0, 10.0)
         require_range(where, "accel_ff_kg", self.accel_ff_kg, 0.0, 10.0)
+        for key, lo, hi in _BOARD_RANGES:
+            require_range(where, key, getattr(self, key), lo, hi)
+        if self.board_direction not in ("normal", "push"):
+            raise ConfigError(f"{where}.board_direction: {self.board_direction!r} is not one of normal, push")
 
 
 @dataclass(frozen=True)
@@ -159,6 +234,14 @@ class Cycle:
     force_ff_n: np.ndarray  # (6,)
     saturated: bool  # a link reference was clipped to the soft stroke
     tared: bool  # False: the force estimate still holds the weight; no contact is reported
+    # board mode only (None / NaN otherwise): the set-point's soft direction û (6,) in link space,
+    # its link-space stiffness (N/mm) and damping (N·s/mm); the task direction s (3,, world axes)
+    # and the task stiffness along it (N/mm) they render
+    soft_dir: np.ndarray | None = None
+    k_soft_n_mm: float = math.nan
+    d_soft_n_s_mm: float = math.nan
+    soft_task_dir: np.ndarray | None = None
+    k_soft_task_n_mm: float = math.nan
 
 
 def _vec6(tel, name: str) -> np.ndarray:
@@ -207,6 +290,20 @@ class Pipeline:
         self.tare_attempts: list[str] = []  # why each failed attempt was not rest
         self.tare_refused: str | None = None
         self._nan3 = np.full(3, math.nan)
+        self.board = cc.render_mode == "board"
+        self._board_hold: tuple[np.ndarray, np.ndarray] | None = None  # last contact's (K⁻¹ world, normal platform)
+        self._board_default: tuple[np.ndarray, np.ndarray] | None = None  # the surface under the hand origin
+        self._board_load: np.ndarray | None = None  # force feed-forward along û (N, per link), see board_kp_n_mm
+        self.board_soft = False  # the soft direction is on (latched once the tared rig rests at H_d)
+        self._board_dir: np.ndarray | None = None  # filtered direction (world), see _board_direction
+        self._board_g0: np.ndarray | None = None  # the static load per link when the soft direction started
+        self._board_dir_dt = math.nan
+        self._board_dir_alpha = 1.0
+        if self.board:
+            ref, self._J_rest = self.kin.ik_with_jacobian(self.h_d)
+            self._ell_rest = ref.copy()
+            self._ref_rest = np.clip(ref, self.ref_lo, self.ref_hi)
+            self._rest_saturated = bool((self._ref_rest != ref).any())
         # compiled kernels for the sensorless cycle (numba; None: the numpy code below)
         self._nb = load_cycle_kernels() if self.kin.compiled else None
         if self._nb is not None:
@@ -239,6 +336,11 @@ class Pipeline:
         self.observer.reset()
         self.ft.reset()
         self.detector.reset()
+        self._board_hold = None
+        self._board_load = None
+        self.board_soft = False
+        self._board_dir = None
+        self._board_g0 = None
         self._started = h is not None
         self._cycles = 0
         self._rest = None
@@ -350,6 +452,11 @@ class Pipeline:
             k_inv_target = None
             k_target, k_xyz = math.nan, self._nan3
 
+        if self.board:
+            return self._board_cycle(tel, dt_s, ell, h, iters, J, F_e, w_ext, wrench_world, contact, k_inv_target,
+                                     k_target, k_xyz, R, depth,
+                                     realized_stiffness(f_world, delta) if contact is not None else math.nan)
+
         # --- compliance, reference model, set-point
         k_inv_prev = self.compliance.k_inv.copy()
         h_r = self.compliance.update(self._compensated(f_world), k_inv_target, dt_s)
@@ -408,6 +515,146 @@ class Pipeline:
             force_ff = force_ff + (cc.accel_ff_kg * 1e-3) * (J_cmd @ self.refmodel.x[2])
         return force_ff
 
+    def _board_direction(self, target: np.ndarray, dt_s: float) -> np.ndarray:
+        """The direction the soft direction is rendered about (world, unit): ``target`` through a
+        first-order filter (``board_direction_time_constant_s``), renormalised; it starts at the
+        target. The contact's push direction is noisy (sensorless, a mesh's faces), and each
+        jump of û would move the platform across the old line against the stiff servo."""
+        d = self._board_dir
+        cc = self.cfg.control
+        tau = cc.board_direction_time_constant_s
+        if d is not None and float(d @ target) < math.cos(math.radians(cc.board_direction_gate_deg)):
+            target = d  # not a push this display follows (see board_direction_gate_deg)
+        if d is None or tau <= 0.0:
+            d = target.copy()
+        else:
+            if dt_s != self._board_dir_dt:
+                self._board_dir_alpha = 1.0 - math.exp(-dt_s / tau)
+                self._board_dir_dt = dt_s
+            d = d + self._board_dir_alpha * (target - d)
+            d = d / math.sqrt(float(d @ d))
+        self._board_dir = d
+        return d
+
+    def _untouched(self, wrench_world) -> bool:
+        """Nobody touches: the operator's force under half the contact's off threshold."""
+        f = wrench_world
+        lim = 0.5 * self.cfg.contact.off_threshold_n
+        return float(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]) < lim * lim
+
+    def _estimates(self, tel, h, iters: int, J, F_e, w_ext, wrench_world, contact, k_target: float, k_xyz,
+                   realized: float, depth: float) -> dict:
+        """The Cycle's fields up to the set-point (the compiled and the board cycles')."""
+        return dict(seq=int(getattr(tel, "seq", 0)), t_us=int(getattr(tel, "t_us", 0)), h=h.copy(), fk_iterations=iters,
+                    J=J, F_e=F_e, w_ext=w_ext, wrench_world=wrench_world, contact=contact, k_target=k_target,
+                    k_xyz=k_xyz.copy(), k_inv=self.compliance.k_inv.copy(), realized_stiffness=realized,
+                    depth_mm=depth)
+
+    def _board_target(self, contact, k_inv_target, R, f_world) -> tuple[np.ndarray, np.ndarray]:
+        """The compliance (3×3 mm/N, world) the board mode renders and the outward direction
+        (world) it is rendered about: in contact, the allocator's K⁻¹ and the direction opposite
+        the operator's push (for an isotropic K⁻¹ the admittance moves the platform along the
+        push, and so does the soft direction; the surface normal would put the push's tangential
+        part on the stiff servo); without contact, the last contact's (the finger comes back
+        where it left); before any contact, the surface under the hand origin (the first
+        crossing of the vertical line through it, coming from above) with the tissue's stiffness
+        there, rank 1 along its normal, so that the finger meets the tissue, not a hard skin,
+        before the contact is detected."""
+        if contact is not None and k_inv_target is not None:
+            if self.cfg.control.board_direction == "normal":
+                return k_inv_target, R @ contact.normal
+            fx, fy, fz = float(f_world[0]), float(f_world[1]), float(f_world[2])
+            fn = math.sqrt(fx * fx + fy * fy + fz * fz)
+            return k_inv_target, np.array([-fx / fn, -fy / fn, -fz / fn])
+        if self._board_hold is not None:
+            k_inv, d_p = self._board_hold
+            return k_inv, R @ d_p
+        if self._board_default is None:
+            hit = None if self.surface is None else self.surface.intersect(np.zeros(3), np.array([0.0, 0.0, -1.0]))
+            if hit is None:
+                self._board_default = (np.zeros(3), np.array([0.0, 0.0, 1.0]))
+            else:
+                self._board_default = (np.asarray(hit[0], dtype=float), np.asarray(hit[1], dtype=float))
+        p0, n0 = self._board_default
+        k_d = max(float(self.tissue.stiffness_at(p0, 0.0, -n0)), self.cfg.stiffness.min_n_per_mm)
+        n_w = R @ n0
+        return np.outer(n_w, n_w) / k_d, n_w
+
+    def _board_cycle(self, tel, dt_s: float, ell, h, iters: int, J, F_e, w_ext, wrench_world, contact, k_inv_target,
+                     k_target: float, k_xyz, R, depth: float, realized: float) -> Cycle:
+        """The board render mode's set-point (control/board.py), the same for the python and the
+        compiled cycle: the link reference is the rest pose IK(H_d), no velocity feed-forward, and
+        the applied K⁻¹ (filtered as in the other modes) gives the soft direction, k_soft, d_soft.
+        Before the tare, and until the tared rig rests at H_d (``board_soft_within_mm``): no soft
+        direction (the board's plain position servo, as the other modes)."""
+        cc = self.cfg.control
+        comp = self.compliance
+        soft = None
+        ks = ds = kt = math.nan
+        s_task = None
+        if self.tared and not self.board_soft:
+            verdict = self.rest_now()
+            off = h[:3] - self.h_d[:3]
+            self.board_soft = (float(off @ off) <= cc.board_soft_within_mm ** 2 and verdict is not None
+                               and verdict.at_rest)
+        if self.board_soft:
+            target, d_target = self._board_target(contact, k_inv_target, R, wrench_world)
+            if not comp.k_inv.any():
+                comp.k_inv = target.copy()  # the first soft cycle: no ramp from zero compliance (infinite K)
+            elif comp.cfg.k_inv_time_constant_s > 0.0:
+                comp.k_inv = target + comp.alpha_for(dt_s) * (comp.k_inv - target)
+            else:
+                comp.k_inv = target.copy()
+            sk = board.soft_task_direction(comp.k_inv, d_target)
+            if sk is not None:
+                s_task = self._board_direction(sk[0], dt_s)
+                if contact is not None and k_inv_target is not None:
+                    self._board_hold = (k_inv_target, R.T @ s_task)
+                k_task = board.stiffness_along(comp.k_inv, s_task)
+            if sk is not None and math.isfinite(k_task):
+                b = board.task_damping_n_s_mm(k_task, cc.board_mass_kg,
+                                              cc.board_zeta if contact is not None else cc.board_free_zeta)
+                u = board.secant_link_direction(self.kin.ik, self.h_d, self._ell_rest, s_task, h[:3] - self.h_d[:3],
+                                                cc.board_secant_min_mm)
+                k_task = board.travel_limited_stiffness(k_task, u, float(s_task @ (h[:3] - self.h_d[:3])),
+                                                        cc.board_travel_mm, cc.board_wall_n_mm)
+                soft, ks, ds = board.link_soft_direction(J, s_task, k_task, b, u)
+                ks = min(ks, cc.board_k_soft_max_n_mm)
+                ds = min(ds, cc.board_d_soft_max_n_s_mm)
+                kt = board.task_stiffness_along(u, ks)
+                self._board_load = board.hold_load_n(self._board_load, soft, self._ref_rest - ell,
+                                                     cc.board_kp_n_mm, ks * dt_s / cc.board_hold_time_constant_s,
+                                                     contact is None and self._untouched(wrench_world))
+        force_ff = self._force_ff(F_e, self._J_rest)
+        if self._board_load is not None:
+            # + the static load's change since the soft direction started (the tare wrench through
+            # J(h)⁻ᵀ, now and at the start): the integral holds the links' shares of the weight at
+            # the rest pose; 18 mm lower they need ~0.5 N more, a negative stiffness of about
+            # W/ℓ ≈ 0.03 N/mm that would sink the platform at the softest tissue
+            if self._board_g0 is None:
+                self._board_g0 = self.gravity_ff_n.copy()
+            force_ff = force_ff + self._board_load + (self.gravity_ff_n - self._board_g0)
+            cal = self.observer.calibration
+            if cc.board_friction_comp > 0.0 and cal is not None:
+                force_ff = force_ff + board.friction_comp_n(soft, self.observer.link_speed_mm_s, cal,
+                                                            cc.board_friction_comp)
+        return Cycle(
+            **self._estimates(tel, h, iters, J, F_e, w_ext, wrench_world, contact, k_target, k_xyz, realized, depth),
+            h_r=self.h_d.copy(),
+            h_cmd=self.h_d.copy(),
+            hdot_cmd=np.zeros(6),
+            ref_mm=self._ref_rest.copy(),
+            vel_mm_s=np.zeros(6),
+            force_ff_n=force_ff,
+            saturated=self._rest_saturated,
+            tared=self.tared,
+            soft_dir=soft,
+            k_soft_n_mm=ks,
+            d_soft_n_s_mm=ds,
+            soft_task_dir=s_task,
+            k_soft_task_n_mm=kt,
+        )
+
     def _warm_kernels(self) -> None:
         """Compile (or load from numba's cache) every kernel of the cycle now, with the argument
         types of the cycle: a first compilation inside the 1 kHz loop would stall it for seconds."""
@@ -457,6 +704,9 @@ class Pipeline:
             k_target, k_xyz = math.nan, self._nan3
             realized = math.nan
 
+        if self.board:
+            return self._board_cycle(tel, dt_s, ell, h, iters, J, F_e, w_ext, wrench_world, contact, k_inv_target,
+                                     k_target, k_xyz, R, depth, realized)
         comp = self.compliance
         Q = self._Q
         Q[0] = 0.0 if k_inv_target is None else 1.0
@@ -472,20 +722,7 @@ class Pipeline:
                                       self.kin._bc, out, self._J_cmd, self._len6)
         force_ff = self._force_ff(F_e, self._J_cmd)
         return Cycle(
-            seq=int(getattr(tel, "seq", 0)),
-            t_us=int(getattr(tel, "t_us", 0)),
-            h=h.copy(),
-            fk_iterations=iters,
-            J=J,
-            F_e=F_e,
-            w_ext=w_ext,
-            wrench_world=wrench_world,
-            contact=contact,
-            k_target=k_target,
-            k_xyz=k_xyz.copy(),
-            k_inv=comp.k_inv.copy(),
-            realized_stiffness=realized,
-            depth_mm=depth,
+            **self._estimates(tel, h, iters, J, F_e, w_ext, wrench_world, contact, k_target, k_xyz, realized, depth),
             h_r=out[0],
             h_cmd=out[1],
             hdot_cmd=out[2],
