@@ -166,8 +166,10 @@ def run_whole(n, locked):
         rig.after()
     med = median(a, n)
     mean, used = robust_mean(a, n, med, 1, 1000)
-    # the empty window (two ticks_us calls) is below 1 us: its mean is the offset to remove
-    eo = sum(e) * 1000 // n
+    # the empty window (two ticks_us calls) is below 1 us: its mean is the offset to remove. It is
+    # filtered as the ticks are: one window that straddles a 1000 us step-back of ticks_us would
+    # otherwise move the whole figure by 1000 * 1000 / n instructions (10,000 at n = 100, seen in CI)
+    eo, _ = robust_mean(e, n, median(e, n), 1, 1000)
     R(tag + "_median_us", med)
     R(tag + "_instr", mean - eo)
     whole = mean - eo
@@ -226,7 +228,8 @@ def timed(fn, n, before=None):
         a[k] = ticks_diff(t3, t2)
     med = median(a, n)
     mean, _k = robust_mean(a, n, med, 1, 1000)
-    return mean - sum(e) * 1000 // n, errors
+    eo, _ = robust_mean(e, n, median(e, n), 1, 1000)  # as in the whole tick's figure
+    return mean - eo, errors
 
 
 def run_parts(n, whole):
