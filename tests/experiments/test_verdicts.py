@@ -2,8 +2,8 @@
 result fails here rather than silently in docs/RESULTS.md.
 
 The runs are the experiments' own quick variants, end to end (firmware on its sim port, the plant's
-default non-nominal rig unit, the host, the log); each runs once per test session, ~5-30 s, ~1.5 min
-in all. The sensorless ones run calibrated (the simulated unit is identified once per plant
+default non-nominal rig unit, the host, the log); each runs once per test session, ~5-170 s, ~6 min
+in all on a shared 2-core machine. The sensorless ones run calibrated (the simulated unit is identified once per plant
 configuration and cached, ~70 s each the first time; see palp_host.session.calibrate) and
 uncalibrated. The
 numbers are deterministic for a given code state (seeded noise, a seeded unit); the tolerances
@@ -27,6 +27,29 @@ VERDICTS = {
                    "sensorless: force error while pushing, RMS % of the push": True},
     "seed2-fig10": {"realized at K_d = 0.01 N/mm (plant truth)": True,
                     "0.01 N/mm steps told apart (Δ > 2σ, plant truth)": True},
+    # the rendering experiments, each mode on each sensing (issue 16): the board mode's
+    # soft direction is what meets the stiffness-tracking targets
+    "seed2-fig11": {"ft, paper: amplitude error at 0.5 Hz": False, "ft, paper: −3 dB frequency": False,
+                    "ft, fast: amplitude error at 0.5 Hz": False, "ft, fast: −3 dB frequency": False,
+                    "ft, board: amplitude error at 0.5 Hz": True, "ft, board: −3 dB frequency": True,
+                    "sensorless, paper: amplitude error at 0.5 Hz": False,
+                    "sensorless, paper: −3 dB frequency": False,
+                    "sensorless, fast: amplitude error at 0.5 Hz": True,
+                    "sensorless, fast: −3 dB frequency": False,
+                    "sensorless, board: amplitude error at 0.5 Hz": True,
+                    "sensorless, board: −3 dB frequency": True},
+    "lump5": {"ft, paper: peak (worst pass)": False,
+              "ft, paper: contrast = (peak − background) / noise": True,
+              "ft, fast: peak (worst pass)": False,
+              "ft, fast: contrast = (peak − background) / noise": False,
+              "ft, board: peak (worst pass)": True,
+              "ft, board: contrast = (peak − background) / noise": True,
+              "sensorless, paper: peak (worst pass)": False,
+              "sensorless, paper: contrast = (peak − background) / noise": False,
+              "sensorless, fast: peak (worst pass)": False,
+              "sensorless, fast: contrast = (peak − background) / noise": True,
+              "sensorless, board: peak (worst pass)": False,
+              "sensorless, board: contrast = (peak − background) / noise": False},
 }
 
 # experiment -> {row metric: (value, absolute tolerance)}; "uncalibrated: ..." rows are the same
@@ -51,6 +74,14 @@ NUMBERS = {
     "seed2-fig10": {"realized at K_d = 0.01 N/mm (plant truth)": (0.00973, 0.001),
                     "host's |f|/|Δ| at K_d = 0.01 N/mm": (0.00998, 0.001),
                     "realized at K_d = 0.02 N/mm (plant truth)": (0.0191, 0.002)},
+    "seed2-fig11": {"ft, paper: amplitude error at 0.5 Hz": (26.3, 3.0),
+                    "ft, fast: amplitude error at 0.5 Hz": (11.0, 2.0),
+                    "ft, board: amplitude error at 0.5 Hz": (4.63, 1.5),
+                    "sensorless, fast: amplitude error at 0.5 Hz": (8.53, 2.0),
+                    "sensorless, board: amplitude error at 0.5 Hz": (2.56, 1.5)},
+    "lump5": {"ft, board: peak (worst pass)": (112.6, 10.0),
+              "ft, board: contrast = (peak − background) / noise": (22.4, 6.0),
+              "sensorless, fast: peak (worst pass)": (32.7, 6.0)},
 }
 
 _cache: dict[str, dict] = {}
