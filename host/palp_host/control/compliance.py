@@ -71,18 +71,19 @@ class Compliance:
             self._alpha_dt = dt_s
         return self._alpha
 
+    def filter_k_inv(self, target: np.ndarray, dt_s: float) -> np.ndarray:
+        """One step of the applied K⁻¹ towards ``target`` (3,3) mm/N through the first-order
+        filter (a jump with ``k_inv_time_constant_s`` = 0); returns the new applied K⁻¹."""
+        if self.cfg.k_inv_time_constant_s > 0.0:
+            self.k_inv = target + self.alpha_for(dt_s) * (self.k_inv - target)
+        else:
+            self.k_inv = np.array(target, dtype=float)
+        return self.k_inv
+
     def update(self, force_n: np.ndarray, k_inv_target: np.ndarray | None, dt_s: float) -> np.ndarray:
         """H_r (6,) for force f_t (3,) N world axes and target K⁻¹ (3,3) mm/N (None: no contact → 0)."""
         cfg = self.cfg
-        target = self._zero if k_inv_target is None else k_inv_target
-        tau = cfg.k_inv_time_constant_s
-        if tau > 0.0:
-            if dt_s != self._alpha_dt:
-                self._alpha = math.exp(-dt_s / tau)
-                self._alpha_dt = dt_s
-            self.k_inv = target + self._alpha * (self.k_inv - target)
-        else:
-            self.k_inv = np.array(target, dtype=float)
+        self.filter_k_inv(self._zero if k_inv_target is None else k_inv_target, dt_s)
         want = self.k_inv @ force_n
         step = want - self.offset_mm
         n = math.sqrt(float(step @ step))

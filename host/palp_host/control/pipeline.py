@@ -552,10 +552,10 @@ class Pipeline:
 
     def _board_target(self, contact, k_inv_target, R, f_world) -> tuple[np.ndarray, np.ndarray]:
         """The compliance (3×3 mm/N, world) the board mode renders and the outward direction
-        (world) it is rendered about: in contact, the allocator's K⁻¹ and the direction opposite
-        the operator's push (for an isotropic K⁻¹ the admittance moves the platform along the
-        push, and so does the soft direction; the surface normal would put the push's tangential
-        part on the stiff servo); without contact, the last contact's (the finger comes back
+        (world) it is rendered about: in contact, the allocator's K⁻¹ about the contact's normal
+        (``board_direction = "normal"``, the default) or about the direction opposite the
+        operator's push (``"push"``: the admittance's direction for an isotropic K⁻¹, but the
+        pad's friction tilts it, which walked the platform sideways on the 5 mm lump); without contact, the last contact's (the finger comes back
         where it left); before any contact, the surface under the hand origin (the first
         crossing of the vertical line through it, coming from above) with the tissue's stiffness
         there, rank 1 along its normal, so that the finger meets the tissue, not a hard skin,
@@ -601,10 +601,8 @@ class Pipeline:
             target, d_target = self._board_target(contact, k_inv_target, R, wrench_world)
             if not comp.k_inv.any():
                 comp.k_inv = target.copy()  # the first soft cycle: no ramp from zero compliance (infinite K)
-            elif comp.cfg.k_inv_time_constant_s > 0.0:
-                comp.k_inv = target + comp.alpha_for(dt_s) * (comp.k_inv - target)
             else:
-                comp.k_inv = target.copy()
+                comp.filter_k_inv(target, dt_s)
             sk = board.soft_task_direction(comp.k_inv, d_target)
             if sk is not None:
                 s_task = self._board_direction(sk[0], dt_s)
