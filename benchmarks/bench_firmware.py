@@ -5,6 +5,9 @@
 Figures (dict from run()):
   cpython_us_per_tick        Board.tick() alone, stub port, POSITION mode, FD telemetry every tick
   cpython_soft_us_per_tick   the same with a soft direction in every set-point (issue 16)
+  cpython_jit_us_per_tick    the first figure with the sim port's kernels (palp_fw/ports/sim_jit.py:
+                             the same kernels compiled by numba), and jit_speedup, the ratio of the
+                             two, measured in the same run (None without numba)
   cpython_sim_us_per_tick    one lockstep step on the sim port: tick + palp_sim plant.step + CAN
   sim_realtime_factor        simulated seconds per wall second for that closed loop
   micropython_us_per_tick    Board.tick() under the npm WebAssembly MicroPython (selftest.py's figure)
@@ -25,14 +28,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "firmware"))
 
 
-def _cpython_tick(n: int, soft: bool = False) -> float:
+def _cpython_tick(n: int, soft: bool = False, kernels=None) -> float:
     from palp_fw import layout as L
     from palp_fw.board import Board
     from palp_fw.control import MODE_POSITION
     from palp_fw.stub import StubPlant, StubPort
 
     port = StubPort(StubPlant())
-    board = Board(port)
+    board = Board(port, kernels=kernels)
     board.arm()
     total = 0
     for k in range(n):
@@ -93,6 +96,22 @@ def run(quick: bool) -> dict:
     n = 2000 if quick else 20000
     out = {"cpython_us_per_tick": round(_cpython_tick(n), 2),
            "cpython_soft_us_per_tick": round(_cpython_tick(n, soft=True), 2)}
+    try:
+        from palp_fw.ports import sim_jit
+
+        jit = sim_jit.compile_kernels()
+    except ImportError:
+        jit = None
+    if jit is not None:
+        _cpython_tick(50, kernels=jit)  # compile (or load from numba's cache) outside the figure
+        plain, fast = [], []
+        for _ in range(3):  # alternating blocks: the machine's load falls on both alike
+            plain.append(_cpython_tick(n // 3))
+            fast.append(_cpython_tick(n // 3, kernels=jit))
+        out["cpython_jit_us_per_tick"] = round(min(fast), 2)
+        out["jit_speedup"] = round(min(plain) / min(fast), 2)
+    else:
+        out["cpython_jit_us_per_tick"] = out["jit_speedup"] = None
     us, rtf = _cpython_sim(n // 2)
     out["cpython_sim_us_per_tick"] = round(us, 2)
     out["sim_realtime_factor"] = round(rtf, 2)

@@ -23,8 +23,11 @@ import tempfile
 from pathlib import Path
 
 # The previous implementation, switched back on in the same run: the plant's plain-Python
-# sub-step, the numpy host cycle and mcap's own add_message.
-BASELINE_ENV = {"PALP_SIM_KERNEL": "python", "PALP_HOST_KERNEL": "python", "PALP_LOG_WRITER": "stock"}
+# sub-step, the numpy host cycle, mcap's own add_message with the stdlib's JSON, the firmware's
+# kernels as CPython bytecode and python-can's virtual bus.
+BASELINE_ENV = {"PALP_SIM_KERNEL": "python", "PALP_HOST_KERNEL": "python", "PALP_LOG_WRITER": "stock",
+                "PALP_FW_KERNEL": "python"}
+BASELINE_SIM_BUS = "virtual"
 
 
 def _session(duration_s: float, log: bool, baseline: bool = False) -> dict:
@@ -37,7 +40,8 @@ def _session(duration_s: float, log: bool, baseline: bool = False) -> dict:
         os.environ.update(BASELINE_ENV)
     try:
         with tempfile.TemporaryDirectory() as d:
-            opts = RunOptions(sim=True, duration=duration_s, log_path=Path(d) / "bench.mcap" if log else None)
+            opts = RunOptions(sim=True, duration=duration_s, log_path=Path(d) / "bench.mcap" if log else None,
+                              sim_bus=BASELINE_SIM_BUS if baseline else "lockstep")
             s = run_session(opts)
     finally:
         for k, v in saved.items():

@@ -13,10 +13,10 @@ torque part of Jᵀ F is therefore the generalised torque conjugate to (φ, θ, 
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 
+from palp_common.compiled import load_compiled
 from palp_common.rig import RigConfig
 
 # Below this link residual (2-norm, mm) one more Newton step is accurate to ≲ 3e-7 mm: on this rig
@@ -29,18 +29,12 @@ MAX_HALVINGS = 30
 
 def _load_kernels():
     """The numba kernels (``_kin_nb``), or None: numba missing, or ``PALP_HOST_KERNEL=python``."""
-    mode = os.environ.get("PALP_HOST_KERNEL", "auto").strip().lower()
-    if mode not in ("auto", "numba", "python"):
-        raise ValueError(f"PALP_HOST_KERNEL={mode!r}: expected auto, numba or python")
-    if mode == "python":
-        return None
-    try:
+    def load():
         from palp_host.control import _kin_nb
-    except ImportError:
-        if mode == "numba":
-            raise
-        return None
-    return _kin_nb
+
+        return _kin_nb
+
+    return load_compiled("PALP_HOST_KERNEL", load)
 
 
 _SOLVE_SCRATCH: list = []

@@ -37,6 +37,10 @@ _BATCH = 16
 _POLL_S = 0.005
 # how often the forwarding thread hands the queue to the writer process
 _FORWARD_S = 0.005
+# A lossless producer (a lockstep simulation) hands the writer process a batch itself every this
+# many items, about 25 simulated ms, instead of through a forwarding thread: every wake of a
+# thread that needs the GIL cost the loop ~0.5 ms of a shared VM's scheduling (docs/PERFORMANCE.md).
+_INLINE_BATCH = 256
 _START_TIMEOUT_S = 60.0
 _SUMMARY_METADATA = "palp.log"
 
@@ -107,11 +111,36 @@ _c_make_encoder = getattr(json.encoder, "c_make_encoder", None)
 _C_ENCODE = None if _c_make_encoder is None else _c_make_encoder(
     None, _json_default, json.encoder.encode_basestring_ascii, None, ":", ",", False, False, False)
 
+# orjson writes the same values about 18x faster than the C encoder above (0.5 against 9.5 µs
+# for a telemetry record): Python's float repr was most of the writer's time. Its text differs
+# but not its values: floats are the shortest text that round-trips (1e-5 as 0.00001, 1e16 as
+# 1e+16; tests/log/test_encode.py checks a million random bit patterns), NaN and inf are null
+# as _sanitize makes them, and non-ASCII is UTF-8 rather than \u escapes. numpy values go
+# through _json_default (tolist) as before, not orjson's own numpy path, which would write a
+# float32 as its float32 text. A record orjson refuses (an int past 64 bits, nesting past 254)
+# takes the stdlib path.
+try:
+    import orjson
 
-def _encode(record: Any) -> bytes:
+    _ORJSON_OPTS = orjson.OPT_NON_STR_KEYS
+    _orjson_dumps = orjson.dumps
+except ImportError:  # a declared dependency; without it the stdlib encoder (same values)
+    _orjson_dumps = None
+
+
+def _encode_stdlib(record: Any) -> bytes:
     if _C_ENCODE is not None and type(record) is dict:
         return "".join(_C_ENCODE(record, 0)).encode("utf-8")
     return _ENCODER.encode(record).encode("utf-8")
+
+
+def _encode(record: Any) -> bytes:
+    if _orjson_dumps is not None:
+        try:
+            return _orjson_dumps(record, default=_json_default, option=_ORJSON_OPTS)
+        except TypeError:
+            pass
+    return _encode_stdlib(record)
 
 
 def encode_record(record: Any) -> bytes:
@@ -119,11 +148,12 @@ def encode_record(record: Any) -> bytes:
     try:
         return _encode(record)
     except ValueError:
-        return _encode(_sanitize(record))
+        return _encode_stdlib(_sanitize(record))
 
 
 def _encode_record_stock(record: Any) -> bytes:
-    """encode_record through ``JSONEncoder.encode`` (the previous implementation; same bytes)."""
+    """encode_record through ``JSONEncoder.encode`` (the implementation before the C encoder and orjson; the
+    same values, and the same bytes as the stdlib path)."""
     try:
         return _ENCODER.encode(record).encode("utf-8")
     except ValueError:
@@ -460,6 +490,9 @@ class LogWriter:
                                  "scene_hz": scene_hz, "stock": False, "attachments": attachments,
                                  "metadata": metadata_list, "now": now,
                                  "flush_interval_s": self.flush_interval_s})
+            # lossless: the producer may wait for the writer, so it forwards its own batches
+            self._inline = self._lossless
+            self._pending: list = []
             self._thread = threading.Thread(target=self._forward, name="palp-mcap-forward", daemon=True)
         else:
             try:
@@ -470,8 +503,10 @@ class LogWriter:
                 f.close()
                 raise
             self._core._flush_interval_s = self.flush_interval_s
+            self._inline = False
             self._thread = threading.Thread(target=self._run, name="palp-mcap-writer", daemon=True)
-        self._thread.start()
+        if not self._inline:
+            self._thread.start()
 
     # ----------------------------------------------------------------- loop-thread API
     def write(self, topic: str, t_ns: int, record: dict) -> None:
@@ -480,8 +515,40 @@ class LogWriter:
         if cid is None or self._closed:
             self._drops[topic] += 1
             return
-        if self._room(topic):
+        if self._inline:
+            self._hand_on((cid, t_ns, record))
+        elif self._room(topic):
             self._queue.put((cid, t_ns, record))
+
+    def _hand_on(self, item: tuple) -> None:
+        """Inline mode: keep the item, and hand the writer process a full batch."""
+        pending = self._pending
+        pending.append(item)
+        if len(pending) >= _INLINE_BATCH:
+            self._send_pending()
+
+    def _send_pending(self) -> None:
+        batch, self._pending = self._pending, []
+        if self._error is not None:  # the writer process is gone: what is left is counted, not kept
+            for item in batch:
+                self._drops[self._topic_name(item)] += 1
+            return
+        batch = [(it[0], it[1], it[2], _frame_tuple(it[3])) if len(it) == 4 and it[0] is not None else it
+                 for it in batch]
+        try:
+            data = self._pickle_batch(batch)
+            stream = self._proc.stdin
+            stream.write(_HEAD.pack(len(data)))
+            stream.write(data)
+            stream.flush()
+        except (OSError, ValueError) as exc:  # the writer process died (disk full, killed)
+            self._error = exc
+            for item in batch:
+                self._drops[self._topic_name(item)] += 1
+
+    @staticmethod
+    def _topic_name(item: tuple) -> str:
+        return "metadata" if item[0] is None else list(topics.TOPICS.values())[item[0]].name
 
     def _room(self, topic: str) -> bool:
         """Whether one more item fits the queue; a lossless log waits for the writer instead."""
@@ -504,7 +571,9 @@ class LogWriter:
         if self._closed:
             self._drops[topics.CAN_FRAMES] += 1
             return
-        if self._room(topics.CAN_FRAMES):
+        if self._inline:
+            self._hand_on((self._can_channel, t_ns, direction, msg))
+        elif self._room(topics.CAN_FRAMES):
             self._queue.put((self._can_channel, t_ns, direction, msg))
 
     def event(self, t_ns: int, level: str, source: str, code: str, text: str) -> None:
@@ -520,8 +589,13 @@ class LogWriter:
 
     def add_metadata(self, name: str, table: Mapping[str, Any]) -> None:
         """Enqueue a metadata record (e.g. the board's parameters once read)."""
-        if not self._closed:
-            self._queue.put((None, "metadata", str(name), flatten(table)))
+        if self._closed:
+            return
+        item = (None, "metadata", str(name), flatten(table))
+        if self._inline:
+            self._hand_on(item)
+        else:
+            self._queue.put(item)
 
     # ----------------------------------------------------------------- status
     @property
@@ -547,7 +621,7 @@ class LogWriter:
             "bytes": c.get("bytes", 0),
             "flushes": c.get("flushes", 0),
             "queue_high_water": self._high_water,
-            "queued": self._queue.qsize(),
+            "queued": len(self._pending) if self._inline else self._queue.qsize(),
         }
 
     # ----------------------------------------------------------------- closing
@@ -560,8 +634,19 @@ class LogWriter:
         if not self._closed:
             self._closed = True
             self._stop.set()
-            self._thread.join(timeout_s)
-            if self._thread.is_alive():
+            if self._inline:
+                self._send_pending()
+                try:
+                    _send(self._proc.stdin, ("close", (dict(self._drops), self._encode_errors)))
+                except (OSError, ValueError) as exc:
+                    self._error = self._error or exc
+                try:
+                    self._proc.stdin.close()
+                except OSError:
+                    pass
+            else:
+                self._thread.join(timeout_s)
+            if not self._inline and self._thread.is_alive():
                 self._error = self._error or LogError(f"{self.path}: writer thread did not finish in {timeout_s:g} s")
             if self._core is None:
                 self._finish_process(timeout_s)

@@ -36,6 +36,9 @@ class RunOptions:
     wait_s: float | None = None   # with live: wait this long for a Foxglove client before starting
     live_port: int = 8765         # 0: any free port (the notice names it)
     calibration_path: Path | None = None  # run --calibration FILE (else the scenario's [calibration])
+    # with sim: "lockstep", the in-process pair (session/lockstep_bus.py), or python-can's
+    # "virtual" interface; the same frames in the same order either way
+    sim_bus: str = "lockstep"
 
 
 def host_surface(scenario, notify=None):
@@ -197,9 +200,13 @@ def run_session(opts: RunOptions, status=None, notify=None, pipeline_factory=Non
         if opts.sim:
             from palp_host.session.simboard import SimBoard, virtual_channel
 
-            channel = virtual_channel()
-            simboard = SimBoard(scenario, rig, channel, secret_key=opts.secret_key)
-            bus = simboard.host_bus(can.Bus(interface="virtual", channel=channel, receive_own_messages=False))
+            if opts.sim_bus == "virtual":
+                channel = virtual_channel()
+                simboard = SimBoard(scenario, rig, channel, secret_key=opts.secret_key)
+                bus = simboard.host_bus(can.Bus(interface="virtual", channel=channel, receive_own_messages=False))
+            else:
+                simboard = SimBoard(scenario, rig, secret_key=opts.secret_key)
+                bus = simboard.host_bus(simboard.host_end)
         else:
             from palp_host.session.busconfig import open_bus
 

@@ -1,5 +1,6 @@
 """The simulated board, in-process: the real firmware (palp_fw) on its sim port, driving the plant
-(palp_sim), talking CAN on a python-can ``virtual`` bus that only this process sees.
+(palp_sim), talking CAN on a bus that only this process sees: a lockstep pair
+(``session.lockstep_bus``, the default) or a python-can ``virtual`` channel.
 
 This is plumbing: host algorithms never import it (nor palp_sim).
 """
@@ -28,9 +29,11 @@ def virtual_channel() -> str:
 class SimBoard:
     """Plant + firmware, stepped in lockstep: ``step()`` is one board tick then one plant step."""
 
-    def __init__(self, scenario, rig: RigConfig, channel: str, secret_key: bytes | None = None,
+    def __init__(self, scenario, rig: RigConfig, channel: str | None = None, secret_key: bytes | None = None,
                  faults=None):
-        """``faults`` (a ``palp_sim.faults.FaultConfig``) overrides the scenario's ``[faults]``."""
+        """``channel``: a python-can ``virtual`` channel the board joins (the host opens its own bus
+        on it), or None for a lockstep pair, whose other end is ``host_end``.
+        ``faults`` (a ``palp_sim.faults.FaultConfig``) overrides the scenario's ``[faults]``."""
         import palp_sim
         from palp_fw.ports.sim import SimPort
         from palp_sim import faults as fi
@@ -59,7 +62,13 @@ class SimBoard:
         # as they are built (none without [faults]).
         self.faults = fi.Injector(fault_cfg) if (faults is not None or scenario.faults) else None
         self.plant = palp_sim.Plant(plant_cfg, rig, seed=cfg.seed, surface=self.surface, finger=finger_cfg)
-        self.bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+        if channel is None:
+            from palp_host.session.lockstep_bus import lockstep_pair
+
+            self.bus, self.host_end = lockstep_pair(virtual_channel())
+        else:
+            self.bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+            self.host_end = None
         board_bus = self.bus
         if self.faults is not None:
             self.plant = self.faults.wrap_plant(self.plant)
@@ -80,10 +89,12 @@ class SimBoard:
     def _boot(self):
         """A fresh firmware instance on the port, as after power-on."""
         from palp_fw.board import Board
+        from palp_fw.ports import sim_jit
 
         cfg = self._session
+        # the plain kernels compiled by numba (bit-identical; PALP_FW_KERNEL=python: as they are)
         return Board(self.port, node=cfg.node, tick_hz=int(cfg.tick_hz), telemetry_every=cfg.telemetry_every,
-                     fd=cfg.fd, secret_key=self._secret_key)
+                     fd=cfg.fd, secret_key=self._secret_key, kernels=sim_jit.get())
 
     def reboot(self) -> None:
         """Reboot the simulated board: everything the firmware held in RAM is gone (armed state,
@@ -130,6 +141,8 @@ class SimBoard:
 
     def close(self) -> None:
         self.bus.shutdown()
+        if self.host_end is not None:
+            self.host_end.shutdown()
 
 
 def make_plant_surface(scenario):
