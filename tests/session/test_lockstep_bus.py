@@ -1,5 +1,6 @@
-"""The lockstep bus: two python-can ends in one process, and a session over it logs what a
-session over python-can's virtual bus logs."""
+"""The lockstep bus: two python-can ends in one process. A session over it logs what a session over
+python-can's virtual bus logs, and a lockstep log whose writer builds the records from cycle rows
+holds what the loop would have built."""
 import json
 
 import can
@@ -97,4 +98,16 @@ def test_a_session_over_the_lockstep_bus_logs_what_one_over_the_virtual_bus_logs
         s = run_session(RunOptions(sim=True, duration=0.3, log_path=logs[bus], sim_bus=bus))
         assert s["ok"], s.get("error")
     a, b = _records(logs["lockstep"]), _records(logs["virtual"])
+    assert len(a) > 1000 and a == b
+
+
+def test_a_session_whose_writer_builds_the_records_logs_what_the_loop_would_have(tmp_path, monkeypatch):
+    from palp_host.log.writer import LogWriter
+
+    rows = tmp_path / "rows.mcap"
+    assert run_session(RunOptions(sim=True, duration=0.3, log_path=rows))["ok"]
+    monkeypatch.setattr(LogWriter, "takes_cycle_rows", property(lambda self: False))
+    loop = tmp_path / "loop.mcap"
+    assert run_session(RunOptions(sim=True, duration=0.3, log_path=loop))["ok"]
+    a, b = _records(rows), _records(loop)
     assert len(a) > 1000 and a == b

@@ -29,7 +29,7 @@ from mcap.records import MessageIndex
 from mcap.writer import CompressionType, IndexType, Writer
 
 from palp_host import __version__
-from palp_host.log import topics
+from palp_host.log import cycle_row, topics
 
 # Pure-Python work on the writer thread holds the GIL; yielding after each small batch (~0.3 ms
 # of work) lets the loop thread in quickly instead of after the interpreter's 5 ms switch interval.
@@ -37,6 +37,8 @@ _BATCH = 16
 _POLL_S = 0.005
 # how often the forwarding thread hands the queue to the writer process
 _FORWARD_S = 0.005
+# the item of a whole logged cycle (LogWriter.write_cycle)
+_CYCLE_ROW = -1
 # A lossless producer (a lockstep simulation) hands the writer process a batch itself every this
 # many items, about 25 simulated ms, instead of through a forwarding thread: every wake of a
 # thread that needs the GIL cost the loop ~0.5 ms of a shared VM's scheduling (docs/PERFORMANCE.md).
@@ -261,13 +263,23 @@ class _Core:
         self._mcap.flush()
 
     def handle(self, item: tuple) -> None:
-        """One queued item: (topic index, t_ns, record), (topic index, t_ns, direction, frame) or
-        (None, "metadata", name, table)."""
+        """One queued item: (topic index, t_ns, record), (topic index, t_ns, direction, frame),
+        (_CYCLE_ROW, t_ns, row): a cycle's records, or (None, "metadata", name, table)."""
         k = item[0]
         if k is None:
             _, op, name, table = item
             if op == "metadata":
                 self._mcap.add_metadata(name, table)
+            return
+        if k == _CYCLE_ROW:
+            try:
+                recs = cycle_row.records(*cycle_row.unpack(item[2]))
+            except Exception:  # a bad row must not kill the log; it is counted instead
+                self._encode_errors += 1
+                self._drops[topics.CYCLE] += 1
+                return
+            for topic, record in recs:
+                self.handle((self._channel_ids[topic], item[1], record))
             return
         cid = self._by_index[k]
         topic = self._topic_of[cid]
@@ -520,6 +532,14 @@ class LogWriter:
         elif self._room(topic):
             self._queue.put((cid, t_ns, record))
 
+    def write_cycle(self, t_ns: int, row: bytes) -> None:
+        """One logged cycle as ``cycle_row.pack``'s row (inline mode only, ``takes_cycle_rows``):
+        the writer process builds its records. Never raises."""
+        if self._closed:
+            self._drops[topics.CYCLE] += 1
+            return
+        self._hand_on((_CYCLE_ROW, t_ns, row))
+
     def _hand_on(self, item: tuple) -> None:
         """Inline mode: keep the item, and hand the writer process a full batch."""
         pending = self._pending
@@ -548,7 +568,9 @@ class LogWriter:
 
     @staticmethod
     def _topic_name(item: tuple) -> str:
-        return "metadata" if item[0] is None else list(topics.TOPICS.values())[item[0]].name
+        if item[0] is None:
+            return "metadata"
+        return topics.CYCLE if item[0] == _CYCLE_ROW else list(topics.TOPICS.values())[item[0]].name
 
     def _room(self, topic: str) -> bool:
         """Whether one more item fits the queue; a lossless log waits for the writer instead."""
@@ -598,6 +620,11 @@ class LogWriter:
             self._queue.put(item)
 
     # ----------------------------------------------------------------- status
+    @property
+    def takes_cycle_rows(self) -> bool:
+        """Whether ``write_cycle`` may be used (a lossless log in a writer process)."""
+        return self._inline
+
     @property
     def closed(self) -> bool:
         return self._closed

@@ -91,7 +91,9 @@ class FreeRunningBoard:
     def __init__(self, scenario, rig, port: int = 0, finger_delay_s: float | None = None, on_event=None):
         self.scenario = scenario
         channel = virtual_channel()
-        self.simboard = SimBoard(scenario, rig, channel)
+        # The plain kernels: numba compiles a kernel at its first call, and one first called
+        # mid-session (the finger's first touch) would stall this wall-clock tick for 0.1-1 s.
+        self.simboard = SimBoard(scenario, rig, channel, compiled_kernels=False)
         self.server, self.port = start_bus_server(channel, port, fd=scenario.session.fd)
         cfg = scenario.session
         # The finger starts once the host has armed, settled and tared, as `run --sim` starts it

@@ -19,7 +19,7 @@ import can
 import numpy as np
 
 from palp_host.control.pipeline import KinematicsError, PipelineError
-from palp_host.log import topics
+from palp_host.log import cycle_row, topics
 from palp_host.session import realtime
 from palp_protocol import frames
 from palp_protocol.generated import palpation as mav
@@ -436,16 +436,19 @@ class Session:
             self._log_cycle(tel, sp, cycle, late)
 
     def _log_cycle(self, tel, sp, cycle, late: bool) -> None:
-        self._write(topics.TELEMETRY, topics.telemetry_record(tel))
-        self._write(topics.SETPOINT, topics.setpoint_record(sp))
-        for topic, record in topics.cycle_records(cycle):
-            self._write(topic, record)
         s = self.stats
-        self._write(topics.CYCLE, topics.cycle_accounting_record(
-            tel.seq, s.compute.last_us, late, s.last_gap, s.deadline_misses, s.missed_telemetry))
+        acct = (tel.seq, s.compute.last_us, late, s.last_gap, s.deadline_misses, s.missed_telemetry)
         truth = self.link.truth()
-        if truth is not None:
-            self._write(topics.TRUTH, topics.truth_record(truth))
+        if self.live is None and getattr(self.log, "takes_cycle_rows", False):
+            # a lockstep log: the writer process builds the records from one row of numbers
+            # (log/cycle_row.py), the same bytes at a fraction of the loop's cost
+            try:
+                self.log.write_cycle(self._t_ns(), cycle_row.pack(tel, sp, cycle, truth, acct))
+                return
+            except ValueError:  # a field the row has no room for: record by record
+                pass
+        for topic, record in cycle_row.records(tel, sp, cycle, truth, acct):
+            self._write(topic, record)
 
     def _status_line(self, force: bool = False) -> None:
         if self.status is None:

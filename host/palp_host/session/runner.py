@@ -205,7 +205,9 @@ def run_session(opts: RunOptions, status=None, notify=None, pipeline_factory=Non
                 simboard = SimBoard(scenario, rig, channel, secret_key=opts.secret_key)
                 bus = simboard.host_bus(can.Bus(interface="virtual", channel=channel, receive_own_messages=False))
             else:
-                simboard = SimBoard(scenario, rig, secret_key=opts.secret_key)
+                # paced to the wall clock, a kernel's first-call compile would be a stall: plain
+                simboard = SimBoard(scenario, rig, secret_key=opts.secret_key,
+                                    compiled_kernels=not scenario.session.pace_realtime)
                 bus = simboard.host_bus(simboard.host_end)
         else:
             from palp_host.session.busconfig import open_bus

@@ -30,9 +30,11 @@ class SimBoard:
     """Plant + firmware, stepped in lockstep: ``step()`` is one board tick then one plant step."""
 
     def __init__(self, scenario, rig: RigConfig, channel: str | None = None, secret_key: bytes | None = None,
-                 faults=None):
+                 faults=None, compiled_kernels: bool = True):
         """``channel``: a python-can ``virtual`` channel the board joins (the host opens its own bus
         on it), or None for a lockstep pair, whose other end is ``host_end``.
+        ``compiled_kernels``: the firmware's kernels compiled by numba (palp_fw/ports/sim_jit.py;
+        bit-identical, compiled at their first call) where it is installed, else as they are.
         ``faults`` (a ``palp_sim.faults.FaultConfig``) overrides the scenario's ``[faults]``."""
         import palp_sim
         from palp_fw.ports.sim import SimPort
@@ -75,6 +77,7 @@ class SimBoard:
             board_bus = self.faults.wrap_board_bus(self.bus, clock=lambda: self.plant.t, tick_s=self.dt_s)
         self._secret_key = secret_key
         self._fd = cfg.fd
+        self._compiled_kernels = compiled_kernels
         self.port = SimPort(self.plant, board_bus, fd=cfg.fd)
         try:
             self.board = self._boot()
@@ -92,9 +95,9 @@ class SimBoard:
         from palp_fw.ports import sim_jit
 
         cfg = self._session
-        # the plain kernels compiled by numba (bit-identical; PALP_FW_KERNEL=python: as they are)
+        kernels = sim_jit.get() if self._compiled_kernels else None
         return Board(self.port, node=cfg.node, tick_hz=int(cfg.tick_hz), telemetry_every=cfg.telemetry_every,
-                     fd=cfg.fd, secret_key=self._secret_key, kernels=sim_jit.get())
+                     fd=cfg.fd, secret_key=self._secret_key, kernels=kernels)
 
     def reboot(self) -> None:
         """Reboot the simulated board: everything the firmware held in RAM is gone (armed state,
