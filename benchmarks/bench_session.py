@@ -6,8 +6,9 @@ Figures:
   on the sim port + plant + host pipeline over the virtual bus), without and with the MCAP log:
   ``realtime_factor`` (simulated s per wall s; target ≥ 5 logging on, docs/TARGETS.md), host-cycle
   compute ``median_us`` / ``p99_us`` (this scenario uses the analytic sphere), ``deadline_misses``;
-  each beside ``baseline``, the previous implementation (BASELINE_ENV) in the same run, and
-  ``speedup``, the ratio of the two real-time factors.
+  each beside ``baseline``, the previous implementation (BASELINE_ENV and python-can's virtual
+  bus) in the same run, and ``speedup``, the ratio of the two real-time factors. Full runs
+  alternate 3 blocks of each and give each its best block (``blocks_realtime_factor`` lists all).
 - ``bus_load_pct``: palp_protocol.budget for 6 links both ways, FD 1M/5M at 1 kHz (target ≤ 40 %)
   and classic 1M at 200 Hz (target ≤ 50 %).
 
@@ -70,14 +71,22 @@ TARGET_REALTIME_FACTOR = 5.0
 
 
 def run(quick: bool) -> dict:
-    """Sessions with logging off and on, each beside the previous implementation run in the same
-    benchmark (interleaved), and the ratio of their real-time factors."""
+    """Sessions with logging off and on, each beside the previous implementation, in alternating
+    blocks (1 quick, 3 full); each variant's figure is its best block (a shared machine only ever
+    slows a run down, as timeit takes its minimum), and every block is printed beside it."""
     duration = 1.5 if quick else 6.0
+    blocks = 1 if quick else 3
     _session(0.2, log=True)  # load and compile everything once, outside the figures
     out = {}
     for key, log in (("log_off", False), ("log_on", True)):
-        base = _session(duration, log=log, baseline=True)
-        new = _session(duration, log=log)
+        bases, news = [], []
+        for _ in range(blocks):
+            bases.append(_session(duration, log=log, baseline=True))
+            news.append(_session(duration, log=log))
+        base = max(bases, key=lambda r: r["realtime_factor"])
+        new = dict(max(news, key=lambda r: r["realtime_factor"]))
+        new["blocks_realtime_factor"] = [r["realtime_factor"] for r in news]
+        base["blocks_realtime_factor"] = [r["realtime_factor"] for r in bases]
         new["baseline"] = base
         new["speedup"] = round(new["realtime_factor"] / base["realtime_factor"], 3)
         out[key] = new

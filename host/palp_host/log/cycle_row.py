@@ -74,39 +74,55 @@ def _realized(cycle: Any) -> Any:
     return getattr(cycle, "k_realized", None) if v is None else v
 
 
-def pack(tel: Any, sp: Any, cycle: Any, truth: Any, acct: tuple) -> bytes:
-    """The row of one cycle, as bytes (``WIDTH`` float64). ValueError: a field does not fit."""
-    row = np.empty(WIDTH)
-    contact = getattr(cycle, "contact", None)
-    present = (_HAS_CONTACT if contact is not None else 0) | (_HAS_TRUTH if truth is not None else 0)
-    owners = {"tel": tel, "sp": sp, "cycle": cycle, "contact": contact, "truth": truth}
-    for owner, name, n, o, bit in _OFFSETS:
-        if owner == "acct":
-            row[o] = acct[name]
-            continue
-        obj = owners[owner]
-        if obj is None:
-            row[o:o + n] = 0.0
-            continue
-        if name == "k_xyz":
-            value = _k_xyz(obj)
-        elif name == "realized_stiffness":
-            value = _realized(obj)
-        elif name == "ref":
-            value = getattr(obj, "ref_mm", None)
-            value = obj.ref if value is None else value
-        else:
-            value = getattr(obj, name, None)
+# pack's plan: per owner, (attribute, offset, width, presence bit); the three fields whose value
+# is not the attribute as it is are read apart
+_DERIVED = {("sp", "ref"), ("cycle", "k_xyz"), ("cycle", "realized_stiffness")}
+_PLAN = {owner: tuple((name, o, n, bit) for ow, name, n, o, bit in _OFFSETS
+                      if ow == owner and (ow, name) not in _DERIVED)
+         for owner in ("tel", "sp", "cycle", "contact", "truth")}
+_AT = {(ow, name): (o, n, bit) for ow, name, n, o, bit in _OFFSETS}
+_ACCT_O = _AT[("acct", 0)][0]
+
+
+def _put(row, obj, plan, present: int) -> int:
+    for name, o, n, bit in plan:
+        value = getattr(obj, name, None)
         if value is None:
             if not bit:
-                raise ValueError(f"{owner}.{name} is None")
-            row[o:o + n] = 0.0
+                raise ValueError(f"{name} is None")
             continue
         present |= bit
         if n == 1:
             row[o] = value
         else:
             row[o:o + n] = value  # ValueError for another length
+    return present
+
+
+def pack(tel: Any, sp: Any, cycle: Any, truth: Any, acct: tuple) -> bytes:
+    """The row of one cycle, as bytes (``WIDTH`` float64). ValueError: a field does not fit."""
+    row = np.zeros(WIDTH)
+    contact = getattr(cycle, "contact", None)
+    present = _put(row, tel, _PLAN["tel"], 0)
+    present = _put(row, sp, _PLAN["sp"], present)
+    o, _, _ = _AT[("sp", "ref")]
+    ref = getattr(sp, "ref_mm", None)
+    row[o:o + 6] = sp.ref if ref is None else ref
+    present = _put(row, cycle, _PLAN["cycle"], present)
+    alloc = _k_xyz(cycle)
+    if alloc is not None:
+        o, _, bit = _AT[("cycle", "k_xyz")]
+        row[o:o + 3] = alloc
+        present |= bit
+    realized = _realized(cycle)
+    if realized is None:
+        raise ValueError("realized_stiffness is None")
+    row[_AT[("cycle", "realized_stiffness")][0]] = realized
+    if contact is not None:
+        present = _put(row, contact, _PLAN["contact"], present | _HAS_CONTACT)
+    if truth is not None:
+        present = _put(row, truth, _PLAN["truth"], present | _HAS_TRUTH)
+    row[_ACCT_O:_ACCT_O + 6] = acct
     row[0] = present
     return row.tobytes()
 
