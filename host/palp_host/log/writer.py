@@ -115,11 +115,11 @@ _C_ENCODE = None if _c_make_encoder is None else _c_make_encoder(
 
 # orjson writes the same values about 18x faster than the C encoder above (0.5 against 9.5 µs
 # for a telemetry record): Python's float repr was most of the writer's time. Its text differs
-# but not its values: floats are the shortest text that round-trips (1e-5 as 0.00001, 1e16 as
-# 1e+16; tests/log/test_encode.py checks a million random bit patterns), NaN and inf are null
-# as _sanitize makes them, and non-ASCII is UTF-8 rather than \u escapes. numpy values go
-# through _json_default (tolist) as before, not orjson's own numpy path, which would write a
-# float32 as its float32 text. A record orjson refuses (an int past 64 bits, nesting past 254)
+# but not its values: floats are the shortest text that round-trips (0.00001 where the
+# stdlib writes 1e-05; tests/log/test_fast_writer.py reads a million random bit patterns
+# back), NaN and inf are null as _sanitize makes them, and non-ASCII is UTF-8 rather than \u
+# escapes. numpy values go through _json_default (tolist) as before, not orjson's own numpy
+# path, which would write a float32 as its float32 text. A record orjson refuses (an int past 64 bits, nesting past 254)
 # takes the stdlib path.
 try:
     import orjson
