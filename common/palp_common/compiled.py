@@ -1,6 +1,8 @@
 """The switch every numba-compiled hot path shares: ``auto`` (compiled where numba is installed),
 ``numba`` (compiled, or the import error) or ``python`` (the plain reference path), from one
-environment variable per path (PALP_SIM_KERNEL, PALP_HOST_KERNEL, PALP_FW_KERNEL).
+environment variable per path (PALP_HOST_KERNEL, PALP_FW_KERNEL). The plant's PALP_SIM_KERNEL
+(tools/palp_sim/kernel.py) reads the same three words with its own code: tools/palp_sim is one of
+the inputs docs/RESULTS.md's --check watches, and a refactor there would mark every result stale.
 """
 from __future__ import annotations
 

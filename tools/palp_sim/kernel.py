@@ -15,7 +15,7 @@ else: truth, energy, faults, tests that kick ``plant.v``).
 """
 from __future__ import annotations
 
-from palp_common.compiled import load_compiled
+import os
 
 # state layout (float64 array S)
 C, V, R, W, ACC = 0, 3, 6, 15, 18
@@ -32,19 +32,35 @@ LA1, LA2, LA1E, LA2E, LFC, LFV, LFS, LKAP, LKC, LKL, LKR = range(6, 17)
 NLEG = 17
 
 _compiled = None
+_tried = False
 truth_fill = None  # the compiled Plant.truth() numbers, set with the kernel
+
+
+def _mode() -> str:
+    m = os.environ.get("PALP_SIM_KERNEL", "auto").strip().lower()
+    if m not in ("auto", "numba", "python"):
+        raise ValueError(f"PALP_SIM_KERNEL={m!r}: expected auto, numba or python")
+    return m
 
 
 def get():
     """The compiled kernel, or None (numba missing, or ``PALP_SIM_KERNEL=python``)."""
-    return load_compiled("PALP_SIM_KERNEL", _cached)
+    global _compiled, _tried
+    mode = _mode()
+    if mode == "python":
+        return None
+    if not _tried:
+        _tried = True
+        try:
+            import numba  # noqa: F401
+        except ImportError:
+            if mode == "numba":
+                raise
+            _compiled = None
+        else:
+            from . import _kernel_nb
 
-
-def _cached():
-    global _compiled, truth_fill
-    if _compiled is None:
-        from . import _kernel_nb  # imports numba (an ImportError without it)
-
-        truth_fill = _kernel_nb.truth_fill
-        _compiled = _kernel_nb.substep
+            global truth_fill
+            truth_fill = _kernel_nb.truth_fill
+            _compiled = _kernel_nb.substep
     return _compiled
