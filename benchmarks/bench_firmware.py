@@ -5,7 +5,7 @@
 Figures (dict from run()):
   cpython_us_per_tick        Board.tick() alone, stub port, POSITION mode, FD telemetry every tick
   cpython_soft_us_per_tick   the same with a soft direction in every set-point (issue 16)
-  cpython_jit_us_per_tick    the first figure with the sim port's kernels (palp_fw/ports/sim_jit.py:
+  cpython_jit_us_per_tick    the first figure with the sim port's kernels (palp_host/session/firmware_jit.py:
                              the same kernels compiled by numba), and jit_speedup, the ratio of the
                              two, measured in the same run (None without numba)
   cpython_sim_us_per_tick    one lockstep step on the sim port: tick + palp_sim plant.step + CAN
@@ -97,9 +97,9 @@ def run(quick: bool) -> dict:
     out = {"cpython_us_per_tick": round(_cpython_tick(n), 2),
            "cpython_soft_us_per_tick": round(_cpython_tick(n, soft=True), 2)}
     try:
-        from palp_fw.ports import sim_jit
+        from palp_host.session import firmware_jit
 
-        jit = sim_jit.compile_kernels()
+        jit = firmware_jit.compile_kernels()
     except ImportError:
         jit = None
     if jit is not None:

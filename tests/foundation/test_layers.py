@@ -38,7 +38,7 @@ ALLOWED = {
     "palp_host": {"palp_common", "palp_protocol", "palp_tools", "palp_sim", "palp_fw"},
 }
 # The host's modules that wire the simulated board: the only ones that may touch the plant or firmware.
-SIM_WIRING = {"palp_host.session.simboard"}
+SIM_WIRING = {"palp_host.session.simboard", "palp_host.session.firmware_jit"}
 
 
 def _module_name(pkg: str, path: Path) -> str:

@@ -33,7 +33,7 @@ class SimBoard:
                  faults=None, compiled_kernels: bool = True):
         """``channel``: a python-can ``virtual`` channel the board joins (the host opens its own bus
         on it), or None for a lockstep pair, whose other end is ``host_end``.
-        ``compiled_kernels``: the firmware's kernels compiled by numba (palp_fw/ports/sim_jit.py;
+        ``compiled_kernels``: the firmware's kernels compiled by numba (palp_host/session/firmware_jit.py;
         bit-identical, compiled at their first call) where it is installed, else as they are.
         ``faults`` (a ``palp_sim.faults.FaultConfig``) overrides the scenario's ``[faults]``."""
         import palp_sim
@@ -92,10 +92,10 @@ class SimBoard:
     def _boot(self):
         """A fresh firmware instance on the port, as after power-on."""
         from palp_fw.board import Board
-        from palp_fw.ports import sim_jit
+        from palp_host.session import firmware_jit
 
         cfg = self._session
-        kernels = sim_jit.get() if self._compiled_kernels else None
+        kernels = firmware_jit.get() if self._compiled_kernels else None
         return Board(self.port, node=cfg.node, tick_hz=int(cfg.tick_hz), telemetry_every=cfg.telemetry_every,
                      fd=cfg.fd, secret_key=self._secret_key, kernels=kernels)
 

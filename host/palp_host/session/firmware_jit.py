@@ -13,12 +13,13 @@ widens every integer operation to 64 bits and keeps Python's floor division, mod
 arithmetic right shift, and the kernels keep every intermediate below 2**30 (their comments
 give each bound), so no value ever differs from CPython's exact integers. A store out of a
 buffer's range, which CPython would refuse with OverflowError, would wrap here as it does in
-viper; the bounds say it never happens. ``tests/firmware/test_fw_sim_jit.py`` runs the
+viper; the bounds say it never happens. ``tests/firmware/test_fw_firmware_jit.py`` runs the
 MicroPython twin check (fw_mp_twins.py: thousands of ticks through every mode, fault and
 frame kind, every word and every byte sent compared) with these kernels against the plain ones.
 
 ``PALP_FW_KERNEL=python`` keeps the plain kernels (the benchmarks' baseline); without numba they
-are used too. CPython only: MicroPython never imports this module.
+are used too. It lives in the host, beside the simulated board it serves (session/simboard.py),
+not in firmware/: the firmware imports nothing outside itself, and MicroPython never sees this.
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The sim port's kernels (palp_fw/ports/sim_jit.py: palp_fw/kernels.py compiled by numba) give
+"""The sim port's kernels (palp_host/session/firmware_jit.py: palp_fw/kernels.py compiled by numba) give
 the plain kernels' results bit for bit: the twin check that MicroPython's unix port runs for the
 viper kernels (fw_mp_twins.py: thousands of ticks of two boards side by side through every mode,
 fault and frame kind, and random kernel inputs across their ranges), here on CPython."""
@@ -15,9 +15,9 @@ HERE = Path(__file__).resolve().parent
 
 def test_the_compiled_kernels_equal_the_plain_ones_word_for_word(monkeypatch, capsys):
     from palp_fw import board, kern
-    from palp_fw.ports import sim_jit
+    from palp_host.session import firmware_jit
 
-    jit = sim_jit.compile_kernels()
+    jit = firmware_jit.compile_kernels()
     monkeypatch.setattr(kern, "K", jit)
     monkeypatch.setattr(board, "K", jit)
     monkeypatch.setattr(sys, "path", [str(HERE), *sys.path])
@@ -27,11 +27,11 @@ def test_the_compiled_kernels_equal_the_plain_ones_word_for_word(monkeypatch, ca
 
 
 def test_the_sim_port_takes_the_compiled_kernels_unless_told_not_to(monkeypatch):
-    from palp_fw.ports import sim_jit
+    from palp_host.session import firmware_jit
 
-    assert sim_jit.get().NAME == "numba"
+    assert firmware_jit.get().NAME == "numba"
     monkeypatch.setenv("PALP_FW_KERNEL", "python")
-    assert sim_jit.get() is None
+    assert firmware_jit.get() is None
     monkeypatch.setenv("PALP_FW_KERNEL", "fast")
     with pytest.raises(ValueError, match="PALP_FW_KERNEL"):
-        sim_jit.get()
+        firmware_jit.get()
