@@ -35,3 +35,13 @@ def test_the_sim_port_takes_the_compiled_kernels_unless_told_not_to(monkeypatch)
     monkeypatch.setenv("PALP_FW_KERNEL", "fast")
     with pytest.raises(ValueError, match="PALP_FW_KERNEL"):
         firmware_jit.get()
+
+
+def test_an_index_past_a_buffer_is_an_index_error_as_in_cpython():
+    from array import array
+
+    from palp_host.session import firmware_jit
+
+    jit = firmware_jit.get()
+    with pytest.raises(IndexError):
+        jit.copy32(array("i", [0] * 4), array("i", [0] * 8), 8)

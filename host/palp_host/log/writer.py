@@ -4,7 +4,8 @@ The ``mcap`` Writer stalls 5-20 ms whenever a chunk closes (docs/TARGETS.md), so
 never call it: ``write`` only appends a tuple to a queue (O(1), never raises, never blocks).
 The writer thread JSON-encodes, writes, and closes a chunk + flushes the file every
 ``flush_interval_s`` (default 50 ms), so a killed writer loses at most about that much
-(``palp-host log recover`` salvages the rest).
+(``palp-host log recover`` salvages the rest). A lockstep simulation, which may wait for its
+writer, hands the writer process its batches itself and whole cycles as rows (``LogWriter``).
 
 Every channel is registered up front from ``palp_host.log.topics`` with its JSON schema
 (schema encoding ``jsonschema``, message encoding ``json``): no schemaless channels.
@@ -119,8 +120,8 @@ _C_ENCODE = None if _c_make_encoder is None else _c_make_encoder(
 # stdlib writes 1e-05; tests/log/test_fast_writer.py reads a million random bit patterns
 # back), NaN and inf are null as _sanitize makes them, and non-ASCII is UTF-8 rather than \u
 # escapes. numpy values go through _json_default (tolist) as before, not orjson's own numpy
-# path, which would write a float32 as its float32 text. A record orjson refuses (an int past 64 bits, nesting past 254)
-# takes the stdlib path.
+# path, which would write a float32 as its float32 text. A record orjson refuses (an int past
+# 64 bits, nesting past 254) takes the stdlib path.
 try:
     import orjson
 
@@ -154,8 +155,8 @@ def encode_record(record: Any) -> bytes:
 
 
 def _encode_record_stock(record: Any) -> bytes:
-    """encode_record through ``JSONEncoder.encode`` (the implementation before the C encoder and orjson; the
-    same values, and the same bytes as the stdlib path)."""
+    """encode_record through ``JSONEncoder.encode``, as before the C encoder and orjson (the
+    benchmarks' baseline): the same values as ``encode_record``, the bytes of ``_encode_stdlib``."""
     try:
         return _ENCODER.encode(record).encode("utf-8")
     except ValueError:
@@ -461,9 +462,15 @@ class LogWriter:
     (~15 µs a message, ~180 µs per simulated ms of a session) never hold this process's GIL;
     ``thread`` the same work on a thread of this process; ``stock`` a thread with mcap's own
     ``add_message`` and ``JSONEncoder.encode`` (the previous implementation, for benchmarks).
-    Every mode writes the same records (same bytes per message; chunk boundaries follow the
-    wall-clock flushes in all of them). A producer killed outright loses only what it had not yet
-    forwarded (≤ ``_FORWARD_S``): the writer process finishes the file on end of input.
+    Every mode writes the same records (the same values; process and thread the same bytes,
+    stock the stdlib's float text; chunk boundaries follow the wall-clock flushes in all of
+    them). A producer killed outright loses only what it had not yet forwarded
+    (≤ ``_FORWARD_S``): the writer process finishes the file on end of input.
+
+    A ``lossless`` log in a writer process (a lockstep simulation) has no forwarding thread: the
+    producer hands the process every ``_INLINE_BATCH`` items itself (a killed producer loses at
+    most those, ~25 simulated ms), and it may hand over a whole cycle as one row
+    (``write_cycle``, ``takes_cycle_rows``; log/cycle_row.py) for the process to build its records.
     """
 
     def __init__(self, path: str | Path, *, metadata: Mapping[str, Mapping[str, Any]] | None = None,

@@ -13,7 +13,10 @@ widens every integer operation to 64 bits and keeps Python's floor division, mod
 arithmetic right shift, and the kernels keep every intermediate below 2**30 (their comments
 give each bound), so no value ever differs from CPython's exact integers. A store out of a
 buffer's range, which CPython would refuse with OverflowError, would wrap here as it does in
-viper; the bounds say it never happens. ``tests/firmware/test_fw_firmware_jit.py`` runs the
+viper; the bounds say it never happens. An index past a buffer's end raises IndexError, as in
+CPython (numba's bounds check, which cost nothing measurable here), so the board's catch-all
+around the tick still sees the bug instead of memory being overwritten.
+``tests/firmware/test_fw_firmware_jit.py`` runs the
 MicroPython twin check (fw_mp_twins.py: thousands of ticks through every mode, fault and
 frame kind, every word and every byte sent compared) with these kernels against the plain ones.
 
@@ -46,7 +49,7 @@ def compile_kernels(source=None):
         # the same code object over a namespace where the sibling kernels are the compiled ones
         twin = types.FunctionType(f.__code__, space, name, f.__defaults__, f.__closure__)
         twin.__qualname__, twin.__doc__, twin.__module__ = f.__qualname__, f.__doc__, source.__name__
-        space[name] = numba.njit(cache=True)(twin)
+        space[name] = numba.njit(cache=True, boundscheck=True)(twin)
     space["NAME"] = "numba"
     space["__name__"] = mod.__name__
     vars(mod).update(space)

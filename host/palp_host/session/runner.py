@@ -200,14 +200,16 @@ def run_session(opts: RunOptions, status=None, notify=None, pipeline_factory=Non
         if opts.sim:
             from palp_host.session.simboard import SimBoard, virtual_channel
 
+            if opts.sim_bus not in ("lockstep", "virtual"):
+                raise ValueError(f"RunOptions.sim_bus {opts.sim_bus!r}: expected lockstep or virtual")
+            # paced to the wall clock, a kernel's first-call compile would be a stall: plain ones
+            compiled = not scenario.session.pace_realtime
             if opts.sim_bus == "virtual":
                 channel = virtual_channel()
-                simboard = SimBoard(scenario, rig, channel, secret_key=opts.secret_key)
+                simboard = SimBoard(scenario, rig, channel, secret_key=opts.secret_key, compiled_kernels=compiled)
                 bus = simboard.host_bus(can.Bus(interface="virtual", channel=channel, receive_own_messages=False))
             else:
-                # paced to the wall clock, a kernel's first-call compile would be a stall: plain
-                simboard = SimBoard(scenario, rig, secret_key=opts.secret_key,
-                                    compiled_kernels=not scenario.session.pace_realtime)
+                simboard = SimBoard(scenario, rig, secret_key=opts.secret_key, compiled_kernels=compiled)
                 bus = simboard.host_bus(simboard.host_end)
         else:
             from palp_host.session.busconfig import open_bus
