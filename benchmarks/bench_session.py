@@ -3,7 +3,7 @@ plus the CAN bus load of the configuration (issue #8).
 
 Figures:
 - ``log_off`` / ``log_on``: a lockstep ``runner.run_session`` of the default scenario (firmware
-  on the sim port + plant + host pipeline over the virtual bus), without and with the MCAP log:
+  on the sim port + plant + host pipeline over the lockstep bus), without and with the MCAP log:
   ``realtime_factor`` (simulated s per wall s; target ≥ 5 logging on, docs/TARGETS.md), host-cycle
   compute ``median_us`` / ``p99_us`` (this scenario uses the analytic sphere), ``deadline_misses``;
   each beside ``baseline``, the previous implementation (BASELINE_ENV and python-can's virtual
