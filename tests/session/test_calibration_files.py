@@ -66,3 +66,15 @@ def test_a_simulated_calibration_needs_an_output_file_not_the_rigs_own():
 
     result = CliRunner().invoke(main, ["calibrate", "--sim"])
     assert result.exit_code == 2 and "--sim needs -o FILE" in result.output
+
+
+def test_a_cached_identification_is_named_as_cached_not_as_identifying(monkeypatch, tmp_path):
+    rig = load_rig()
+    scenario = load_scenario(text="")
+    monkeypatch.setattr(calibrate, "cache_dir", lambda: tmp_path)
+    monkeypatch.setattr(calibrate, "default_calibration_path", lambda: tmp_path / "absent.toml")
+    (tmp_path / f"{calibrate.cache_key(scenario, 'u1')}.toml").write_text(
+        cm.to_toml(cm.ObserverCalibration(unit_id="u1")))
+    said = []
+    calibrate.resolve(scenario, rig, sim=True, unit_id="u1", notify=said.append)
+    assert said == ["calibration: simulated unit u1's identification, from the cache"]

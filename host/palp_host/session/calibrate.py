@@ -347,7 +347,9 @@ def resolve(scenario, rig, *, sim: bool, unit_id: str | None, override: Path | N
         return cal, text, str(path)
     if sim:
         if notify is not None:
-            notify(f"calibration: identifying simulated unit {unit_id} (cached for next time) ...")
+            cached = (cache_dir() / f"{cache_key(scenario, unit_id)}.toml").is_file()
+            notify(f"calibration: simulated unit {unit_id}'s identification, from the cache" if cached else
+                   f"calibration: identifying simulated unit {unit_id} (cached for next time) ...")
         cal, text, where = cached_identification(scenario, rig, unit_id)
         return cal, text, str(where)
     if notify is not None:
