@@ -13,8 +13,9 @@ contact, no wrench, no soft direction) is a bit of ``PRESENT``, not a NaN, so a 
     records(tel, sp, cycle, truth, acct)               # the same list, from the live objects
 
 ``acct`` is the cycle accounting's ``(seq, compute_us, late, missed_telemetry, late_total,
-missed_total)``. A cycle whose fields do not fit the layout (a vector of another length) makes
-``pack`` raise ValueError; the caller then logs it record by record.
+missed_total)``. A cycle whose fields do not fit the layout (a vector of another length, a value
+that is not a number) makes ``pack`` raise ValueError or TypeError; the caller then logs it
+record by record.
 """
 from __future__ import annotations
 

@@ -445,7 +445,7 @@ class Session:
             try:
                 self.log.write_cycle(self._t_ns(), cycle_row.pack(tel, sp, cycle, truth, acct))
                 return
-            except ValueError:  # a field the row has no room for: record by record
+            except (TypeError, ValueError):  # a field the row has no room for: record by record
                 pass
         for topic, record in cycle_row.records(tel, sp, cycle, truth, acct):
             self._write(topic, record)
