@@ -8,7 +8,7 @@ same builders (``topics.*_record``), so the file holds the very bytes the per-re
 every value is a float64 copied exactly (an int below 2**53 too), and an absent field (no
 contact, no wrench, no soft direction) is a bit of ``PRESENT``, not a NaN, so a NaN stays a NaN.
 
-    row = pack(tel, sp, cycle, truth, acct)            # the loop (bytes, ~8 µs)
+    row = pack(tel, sp, cycle, truth, acct)            # the loop (bytes, ~13 µs)
     for topic, record in records(*unpack(row)): ...    # the writer
     records(tel, sp, cycle, truth, acct)               # the same list, from the live objects
 
