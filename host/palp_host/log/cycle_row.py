@@ -130,21 +130,19 @@ def pack(tel: Any, sp: Any, cycle: Any, truth: Any, acct: tuple) -> bytes:
 
 def unpack(data: bytes) -> tuple:
     """``(tel, sp, cycle, truth, acct)`` rebuilt from a row: namespaces holding the very values
-    (vectors as float64 arrays, ids and counters as ints) that ``records`` reads."""
-    row = np.frombuffer(data, dtype=np.float64)
-    present = int(row[0])
+    that ``records`` reads (vectors as lists of floats, ids and counters as ints)."""
+    vals = np.frombuffer(data, dtype=np.float64).tolist()
+    present = int(vals[0])
     parts = {"tel": {}, "sp": {}, "cycle": {}, "contact": {}, "truth": {}}
-    acct = [0.0] * 6
     for owner, name, n, o, bit in _OFFSETS:
         if owner == "acct":
-            acct[name] = row[o]
             continue
         if bit and not present & bit:
             value = None
         elif n == 1:
-            value = float(row[o])
+            value = vals[o]
         else:
-            value = row[o:o + n]
+            value = vals[o:o + n]
         parts[owner][name] = value
     for owner, name in (("tel", "seq"), ("tel", "setpoint_seq"), ("tel", "t_us"), ("tel", "status"),
                         ("tel", "mode"), ("sp", "seq"), ("sp", "mode"), ("sp", "flags"), ("contact", "face")):
@@ -153,7 +151,8 @@ def unpack(data: bytes) -> tuple:
     cycle = SimpleNamespace(**parts["cycle"])
     cycle.contact = SimpleNamespace(**parts["contact"]) if present & _HAS_CONTACT else None
     truth = SimpleNamespace(**parts["truth"]) if present & _HAS_TRUTH else None
-    acct_t = (int(acct[0]), float(acct[1]), bool(acct[2]), int(acct[3]), int(acct[4]), int(acct[5]))
+    a = vals[_ACCT_O:_ACCT_O + 6]
+    acct_t = (int(a[0]), a[1], bool(a[2]), int(a[3]), int(a[4]), int(a[5]))
     return SimpleNamespace(**parts["tel"]), SimpleNamespace(**parts["sp"]), cycle, truth, acct_t
 
 

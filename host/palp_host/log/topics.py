@@ -206,8 +206,12 @@ def _floats(a: Any, n: int | None = None) -> list | None:
     """Array-like to a list of floats (non-finite -> None); None stays None."""
     if a is None:
         return None
-    vals = a.ravel().tolist() if isinstance(a, np.ndarray) and a.dtype == np.float64 else \
-        np.asarray(a, dtype=float).ravel().tolist()
+    if type(a) is list and all(type(v) is float for v in a):
+        vals = a[:]  # what the writer process's cycle rows hold (log/cycle_row.py): no numpy trip
+    elif isinstance(a, np.ndarray) and a.dtype == np.float64:
+        vals = a.ravel().tolist()
+    else:
+        vals = np.asarray(a, dtype=float).ravel().tolist()
     if n is not None and len(vals) != n:
         raise ValueError(f"expected {n} values, got {len(vals)}")
     total = sum(vals)
