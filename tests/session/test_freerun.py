@@ -49,12 +49,17 @@ def _wait_for_the_finger(tmp_path, host: subprocess.Popen, timeout_s: float = 30
             time.sleep(0.5)
             return
         time.sleep(0.02)
-    pytest.fail("the host never got into its session: " + (tmp_path / "board.err").read_text())
+    said = (tmp_path / "host.out").read_text() if (tmp_path / "host.out").exists() else ""
+    if "board offline" in said:
+        # the same stall seen from the other side: the board fell silent for the host's 10 ms
+        raise _TrippedEarly(said)
+    pytest.fail("the host never got into its session: " + (tmp_path / "board.err").read_text() + said)
 
 
 class _TrippedEarly(Exception):
-    """The watchdog tripped before the host was killed: the machine held a process up for over
-    20 ms (docs/results/free-running.md measures this machine doing so), not what is tested here."""
+    """The watchdog tripped before the host was killed, or the host found the board offline: the
+    machine held a process up for over 10-20 ms (docs/results/free-running.md measures this machine
+    doing so), not what is tested here."""
 
 
 ATTEMPTS = 3
@@ -76,9 +81,9 @@ def killed_host_run(tmp_path_factory):
 def _killed_host_run(tmp_path):
     board, url = _start_board(tmp_path, duration_s=12)
     log = tmp_path / "host.mcap"
+    said = open(tmp_path / "host.out", "w")  # noqa: SIM115 (closed below, once the host is gone)
     host = subprocess.Popen([PALP_HOST, "run", "--interface", "remote", "--channel", url, "--duration", "30",
-                             "--log", str(log), "--quiet"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                             "--log", str(log), "--quiet"], stdout=said, stderr=subprocess.STDOUT)
     try:
         _wait_for_the_finger(tmp_path, host)
         os.kill(host.pid, signal.SIGKILL)
@@ -88,6 +93,7 @@ def _killed_host_run(tmp_path):
         for p in (host, board):
             if p.poll() is None:
                 p.kill()
+        said.close()
     return json.loads(out), log, tmp_path
 
 
