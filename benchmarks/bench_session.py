@@ -14,7 +14,10 @@ Figures:
 
 Timings are wall clock on a shared machine; p99 is noisy.
 
-    python benchmarks/bench_session.py [--quick]
+``--parts`` prints instead where the time goes: CPU per simulated ms in the firmware tick, the
+plant, the host cycle, the logging and the writer process (``parts()``).
+
+    python benchmarks/bench_session.py [--quick | --parts]
 """
 from __future__ import annotations
 
@@ -96,8 +99,71 @@ def run(quick: bool) -> dict:
     return out
 
 
+def parts(duration_s: float = 4.0) -> dict:
+    """Where a session's time goes: CPU (``time.thread_time``) of the loop thread per simulated ms
+    in the firmware tick, the plant step, the host cycle without its logging, and the logging,
+    with logging off and on; and the writer process's CPU (it is a child: ``RUSAGE_CHILDREN``).
+    The parts are timed by wrapping the methods that run them, which adds ~1 µs to each."""
+    import inspect
+    import resource
+    import time
+
+    import palp_host.session.loop as loop
+    import palp_host.session.simboard as simboard
+    from palp_host.session.runner import RunOptions, run_session
+
+    tt = time.thread_time_ns
+    acc = dict.fromkeys(("firmware_tick", "plant_step", "host_cycle", "logging"), 0)
+    session_cls = next(c for _, c in inspect.getmembers(loop, inspect.isclass) if hasattr(c, "_log_cycle"))
+    saved = (simboard.SimBoard.step, session_cls._cycle, session_cls._log_cycle)
+
+    def step(self):
+        t0 = tt()
+        self.board.tick()
+        t1 = tt()
+        self.plant.step(self.dt_s)
+        acc["firmware_tick"] += t1 - t0
+        acc["plant_step"] += tt() - t1
+
+    def timed(fn, key):
+        def wrapper(self, *a, **kw):
+            t0 = tt()
+            try:
+                return fn(self, *a, **kw)
+            finally:
+                acc[key] += tt() - t0
+        return wrapper
+
+    simboard.SimBoard.step = step
+    session_cls._cycle = timed(saved[1], "host_cycle")
+    session_cls._log_cycle = timed(saved[2], "logging")
+    out = {}
+    try:
+        _session(0.2, log=True)  # load and compile everything once, outside the figures
+        for key, log in (("log_off", False), ("log_on", True)):
+            for k in acc:
+                acc[k] = 0
+            c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            with tempfile.TemporaryDirectory() as d:
+                s = run_session(RunOptions(sim=True, duration=duration_s,
+                                           log_path=Path(d) / "parts.mcap" if log else None))
+            c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            ms = s["simulated_s"] * 1e3
+            acc["host_cycle"] -= acc["logging"]  # the logging runs inside the cycle
+            out[key] = {f"{k}_us_per_ms": round(v / 1e3 / ms, 1) for k, v in acc.items()}
+            out[key]["writer_process_us_per_ms"] = round(
+                (c1.ru_utime + c1.ru_stime - c0.ru_utime - c0.ru_stime) * 1e6 / ms, 1)
+            out[key]["realtime_factor"] = s["realtime_factor"]
+    finally:
+        simboard.SimBoard.step, session_cls._cycle, session_cls._log_cycle = saved
+    return out
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="short sessions (seconds)")
+    ap.add_argument("--parts", action="store_true",
+                    help="instead: CPU per simulated ms in each part of a session (firmware tick, plant, "
+                         "host cycle, logging, writer process), logging off and on")
     args = ap.parse_args()
-    print(json.dumps(run(args.quick), indent=1))
+    print(json.dumps(parts() if args.parts else run(args.quick), indent=1))

@@ -364,6 +364,13 @@ def _frame_tuple(msg: Any) -> SimpleNamespace:
 _HEAD = struct.Struct("<I")
 
 
+def _wire_item(item: tuple) -> tuple:
+    """A queued item as it crosses to the writer process: a raw CAN frame as ``_frame_tuple``."""
+    if len(item) == 4 and item[0] is not None:
+        return item[0], item[1], item[2], _frame_tuple(item[3])
+    return item
+
+
 def _send(stream, obj) -> None:
     data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
     stream.write(_HEAD.pack(len(data)))
@@ -560,14 +567,8 @@ class LogWriter:
             for item in batch:
                 self._drops[self._topic_name(item)] += 1
             return
-        batch = [(it[0], it[1], it[2], _frame_tuple(it[3])) if len(it) == 4 and it[0] is not None else it
-                 for it in batch]
         try:
-            data = self._pickle_batch(batch)
-            stream = self._proc.stdin
-            stream.write(_HEAD.pack(len(data)))
-            stream.write(data)
-            stream.flush()
+            self._write_batch([_wire_item(it) for it in batch])
         except (OSError, ValueError) as exc:  # the writer process died (disk full, killed)
             self._error = exc
             for item in batch:
@@ -671,13 +672,9 @@ class LogWriter:
             if self._inline:
                 self._send_pending()
                 try:
-                    _send(self._proc.stdin, ("close", (dict(self._drops), self._encode_errors)))
+                    self._end_input()
                 except (OSError, ValueError) as exc:
                     self._error = self._error or exc
-                try:
-                    self._proc.stdin.close()
-                except OSError:
-                    pass
             else:
                 self._thread.join(timeout_s)
             if not self._inline and self._thread.is_alive():
@@ -798,10 +795,19 @@ class LogWriter:
                     pickle.dumps(item, protocol=pickle.HIGHEST_PROTOCOL)
                 except Exception:  # an unencodable record: counted, as the writer would
                     self._encode_errors += 1
-                    self._drops[list(topics.TOPICS.values())[item[0]].name] += 1
+                    self._drops[self._topic_name(item)] += 1
                 else:
                     good.append(item)
             return pickle.dumps(("batch", good), protocol=pickle.HIGHEST_PROTOCOL)
+
+    def _write_batch(self, batch: list) -> None:
+        """One batch down the writer process's stdin (the forwarding thread's, or the producer's
+        own in inline mode). OSError: the process is gone."""
+        data = self._pickle_batch(batch)
+        stream = self._proc.stdin
+        stream.write(_HEAD.pack(len(data)))
+        stream.write(data)
+        stream.flush()
 
     def _forward(self) -> None:
         _background_priority()
@@ -818,21 +824,28 @@ class LogWriter:
                         item = q.get_nowait()
                     except queue.Empty:
                         break
-                    if len(item) == 4 and item[0] is not None:
-                        item = (item[0], item[1], item[2], _frame_tuple(item[3]))
-                    batch.append(item)
+                    batch.append(_wire_item(item))
                 # an empty batch now and then wakes the writer process for its timed flush
                 if batch or time.monotonic() - last_sent >= idle_limit:
-                    data = self._pickle_batch(batch)
-                    stream.write(_HEAD.pack(len(data)))
-                    stream.write(data)
-                    stream.flush()
+                    self._write_batch(batch)
                     last_sent = time.monotonic()
                 if stopping:
                     break
-            _send(stream, ("close", (dict(self._drops), self._encode_errors)))
+            self._end_input()
         except BaseException as exc:  # the writer process died (disk full, killed)
             self._error = exc
+        finally:
+            try:
+                stream.close()
+            except OSError:
+                pass
+
+    def _end_input(self) -> None:
+        """Hand the writer process the producer's own counts and close its input: it then
+        finishes the file."""
+        stream = self._proc.stdin
+        try:
+            _send(stream, ("close", (dict(self._drops), self._encode_errors)))
         finally:
             try:
                 stream.close()
