@@ -78,3 +78,45 @@ def test_a_cached_identification_is_named_as_cached_not_as_identifying(monkeypat
     said = []
     calibrate.resolve(scenario, rig, sim=True, unit_id="u1", notify=said.append)
     assert said == ["calibration: simulated unit u1's identification, from the cache"]
+
+
+def test_identification_sweeps_under_the_position_servo_whatever_the_render_mode():
+    scenario = load_scenario(text='[control]\nrender_mode = "board"\nhome_mm_rad = [0, 0, 1, 0, 0, 0]\n')
+    control = calibrate._identification_scenario(scenario, calibrate.SweepPlan()).pipeline.control
+    assert (control.render_mode, control.home_mm_rad) == ("paper", [0, 0, 1, 0, 0, 0])
+
+
+def test_the_cache_key_ignores_the_render_mode():
+    a = load_scenario(text='[control]\nrender_mode = "paper"\n')
+    b = load_scenario(text='[control]\nrender_mode = "board"\n')
+    assert calibrate.cache_key(a, "u1") == calibrate.cache_key(b, "u1")
+
+
+def test_the_cache_key_changes_with_the_home_pose():
+    a = load_scenario(text='[control]\nhome_mm_rad = [0, 0, 0, 0, 0, 0]\n')
+    b = load_scenario(text='[control]\nhome_mm_rad = [0, 0, 2, 0, 0, 0]\n')
+    assert calibrate.cache_key(a, "u1") != calibrate.cache_key(b, "u1")
+
+
+def test_a_fit_no_better_than_the_nominal_model_is_refused():
+    with pytest.raises(calibrate.CalibrationError, match="worse than the nominal model.*nothing was written"):
+        calibrate.check_fit([0.12] * 6, [0.04] * 6)
+
+
+def test_a_cached_fit_no_better_than_the_nominal_model_is_identified_afresh(monkeypatch, tmp_path):
+    rig = load_rig()
+    scenario = load_scenario(text="")
+    monkeypatch.setattr(calibrate, "cache_dir", lambda: tmp_path)
+    path = tmp_path / f"{calibrate.cache_key(scenario, 'u1')}.toml"
+    path.write_text(cm.to_toml(cm.ObserverCalibration(unit_id="u1", fit_rms_n=[0.12] * 6, nominal_rms_n=[0.04] * 6)))
+    fresh = cm.ObserverCalibration(unit_id="u1", fit_rms_n=[0.01] * 6, nominal_rms_n=[0.04] * 6)
+    monkeypatch.setattr(calibrate, "identify", lambda *a, **k: (fresh, {
+        "unit_id": "u1", "samples": 1, "friction_model": "tanh", "friction_velocity_mm_s": 0.5,
+        "cv_rms_n": [0.01] * 6, "nominal_rms_n": [0.04] * 6, "candidates": []}))
+    cal, _, _ = calibrate.cached_identification(scenario, rig, "u1")
+    assert cal.fit_rms_n == [0.01] * 6
+
+
+def test_identification_has_no_finger_where_the_sweeps_reach():
+    scenario = load_scenario(text='[finger]\nstart_mm = [0.0, 0.0, 49.2]\n')
+    assert calibrate._identification_scenario(scenario, calibrate.SweepPlan()).finger == {}

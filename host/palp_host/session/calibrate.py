@@ -82,11 +82,13 @@ def cache_dir() -> Path:
 
 
 def cache_key(scenario, unit_id: str) -> str:
-    """The unit and everything of the scenario the identification depends on (plant, session
-    rates, observer filter): a cached calibration is reused only for the same."""
+    """The unit and everything of the scenario the identification depends on (plant, home pose,
+    session rates, observer filter; not the render mode, see _identification_scenario): a cached
+    calibration is reused only for the same."""
     import dataclasses
 
-    blob = json.dumps({"unit": unit_id, "plant": scenario.plant, "rate": scenario.session.rate_hz,
+    blob = json.dumps({"unit": unit_id, "plant": scenario.plant, "home": list(scenario.pipeline.control.home_mm_rad),
+                       "rate": scenario.session.rate_hz,
                        "tick": scenario.session.tick_hz, "fd": scenario.session.fd,
                        "observer": dataclasses.asdict(scenario.pipeline.observer),
                        "schema": cal_maths.schema_hash(), "fit": cal_maths.FIT_VERSION,
@@ -144,8 +146,9 @@ class SweepPlan:
 
 
 def _identification_scenario(scenario, plan: SweepPlan):
-    """The session's scenario for identification: no finger script, no tare (so no contact), no
-    wait at home; the plant, valves, rates and observer as the session's."""
+    """The session's scenario for identification: no finger (its default start, clear of the
+    model), no tare (so no contact), no wait at home, the plain position servo at the session's
+    home; the plant, valves, rates and observer as the session's."""
     import dataclasses
 
     from palp_common.config import from_dict
@@ -153,8 +156,15 @@ def _identification_scenario(scenario, plan: SweepPlan):
 
     pipe = dataclasses.asdict(scenario.pipeline)
     pipe["auto_tare_after_cycles"] = 0
+    # The sweeps run under the board's plain position servo whatever the session renders with: in
+    # render_mode = "board" the servo is soft along a direction from the first cycle at rest, and
+    # a fit of such sweeps was 12x worse than the nominal model (0.12 N against 0.04 N RMS).
+    pipe["control"] = {"home_mm_rad": pipe["control"]["home_mm_rad"]}
     pipe["sensing"] = "sensorless"
-    finger = {k: v for k, v in scenario.finger.items() if k != "script"}
+    # No finger at all: one left at the script's start rests where the sweeps reach (seed 2 Fig. 11
+    # starts it 0.5 mm above the model's top), and a fit of sweeps it touched was 27 mN RMS per link
+    # against 8 mN untouched. The finger's default start is well clear of every model.
+    finger = {}
     return dataclasses.replace(scenario, pipeline=from_dict(PipelineConfig, pipe), finger=finger,
                                faults={}).with_session(duration_s=plan.duration_s, settle_s=0.0,
                                                        home_tolerance_mm=0.0)
@@ -170,6 +180,7 @@ class _SweepPipeline:
         self.home = pipeline.h_d.copy()
         self.rows: list = []
         self.k = 0
+        self._seg = -2  # the last segment started (−2: the hold at home), for the progress label
         self.progress = progress
 
     def __getattr__(self, name):
@@ -184,8 +195,10 @@ class _SweepPipeline:
         self.rows.append((np.array(tel.link_mm, float), np.array(tel.p1_kpa, float), np.array(tel.p2_kpa, float),
                           c.J.copy(), seg))
         self.k += 1
+        self._seg = max(self._seg, seg)
         if self.progress is not None and self.k % 200 == 0:
-            self.progress(min(1.0, self.k * self.dt_s / self.plan.duration_s), f"sweep {max(seg, 0) + 1}/7")
+            label = "holding at home" if self._seg < 0 else f"sweep {self._seg + 1}/{len(self.plan.segments())}"
+            self.progress(min(1.0, self.k * self.dt_s / self.plan.duration_s), label)
         return c
 
 
@@ -287,6 +300,7 @@ def identify(scenario, rig, *, sim: bool = True, bus_opts=None, plan: SweepPlan 
     cal, res = fit_calibration(data, rig, ident.pipeline.observer, unit_id,
                                method=f"free-space sweeps, {len(plan.segments())} segments of {plan.segment_s:g} s, "
                                       "leave-one-segment-out cross-validation")
+    check_fit(res.cv_rms_n, res.nominal_rms_n)
     report = {"unit_id": unit_id, "samples": len(pipeline.rows), "friction_model": res.friction_model,
               "friction_velocity_mm_s": res.friction_velocity_mm_s,
               "cv_rms_n": [round(float(v), 5) for v in res.cv_rms_n],
@@ -301,7 +315,12 @@ def cached_identification(scenario, rig, unit_id: str, progress=None) -> tuple[c
     path = cache_dir() / f"{cache_key(scenario, unit_id)}.toml"
     if path.is_file():
         cal, text = load_calibration(path)
-        return cal, text, path
+        try:
+            if any(cal.nominal_rms_n):
+                check_fit(cal.fit_rms_n, cal.nominal_rms_n)
+            return cal, text, path
+        except CalibrationError:
+            pass  # a cached fit no better than the drawing (an older version's): identify afresh
     cal, report = identify(scenario, rig, sim=True, progress=progress)
     check_unit(cal, unit_id, "identification")
     text = cal_maths.to_toml(cal, comment=report_text(report))
@@ -314,6 +333,18 @@ def cached_identification(scenario, rig, unit_id: str, progress=None) -> tuple[c
         raise CalibrationError(f"cannot cache the identified calibration in {path.parent}: "
                                f"{exc.strerror or exc} (set PALP_CACHE_DIR to a writable folder)") from None
     return cal, text, path
+
+
+def check_fit(cv_rms_n, nominal_rms_n) -> None:
+    """Refuse a fit that predicts the held-out sweeps no better than the drawing's model: its data
+    were not free-space motion under the position servo (a hand on the platform, a load, a soft
+    servo), and a session would run on garbage."""
+    cv, nom = float(np.mean(cv_rms_n)), float(np.mean(nominal_rms_n))
+    if not cv < nom:
+        raise CalibrationError(
+            f"the fitted model predicts the held-out sweeps worse than the nominal model ({cv * 1e3:.1f} mN "
+            f"against {nom * 1e3:.1f} mN RMS per link): the sweeps were not free motion (was the platform touched "
+            "or loaded?); nothing was written")
 
 
 def report_text(report: dict) -> str:
