@@ -252,9 +252,9 @@ def test_the_board_defaults_are_the_experiments_preset():
 
     cc = from_dict(PipelineConfig, {"control": {"render_mode": "board"}}, "pipeline").control
     assert (cc.board_zeta, cc.board_mass_kg, cc.board_k_soft_max_n_mm, cc.board_friction_comp,
-            cc.board_direction_time_constant_s) == (rendering.BOARD_ZETA, rendering.BOARD_MASS_KG,
-                                                   rendering.BOARD_K_SOFT_MAX_N_MM, rendering.BOARD_FRICTION_COMP,
-                                                   rendering.BOARD_DIRECTION_TIME_CONSTANT_S)
+            cc.board_direction_time_constant_s, cc.board_cross_time_constant_s) == (
+        rendering.BOARD_ZETA, rendering.BOARD_MASS_KG, rendering.BOARD_K_SOFT_MAX_N_MM, rendering.BOARD_FRICTION_COMP,
+        rendering.BOARD_DIRECTION_TIME_CONSTANT_S, rendering.BOARD_CROSS_TIME_CONSTANT_S)
 
 
 def test_beyond_the_travel_limit_a_wall_adds_to_k():
@@ -263,3 +263,51 @@ def test_beyond_the_travel_limit_a_wall_adds_to_k():
     lim = 30.0 / np.linalg.norm(u)
     k = board.travel_limited_stiffness(0.03, u, -20.0, 25.0, 0.3)
     assert k * 20.0 == pytest.approx(0.03 * 20.0 + 0.3 * (20.0 - lim))
+
+
+def test_the_cross_hold_integrates_the_link_error_across_the_soft_direction_only():
+    u = np.array([1.0, 2.0, 0.0, -1.0, 0.5, 0.0])
+    u /= np.linalg.norm(u)
+    e = np.array([0.3, -0.2, 0.1, 0.0, 0.4, -0.1])
+    h = board.cross_hold_n(None, u, e, 0.01, 5.0)
+    np.testing.assert_allclose(h, 0.01 * (e - u * (u @ e)), atol=1e-15)
+    turned = np.roll(u, 1)
+    h2 = board.cross_hold_n(h, turned, np.zeros(6), 0.01, 5.0)
+    assert abs(turned @ h2) < 1e-15  # what was held across the old û loses its part along the new one
+    assert np.abs(board.cross_hold_n(None, u, 100.0 * e, 1.0, 5.0)).max() == 5.0
+
+
+class YieldingBoard(IdealBoard):
+    """As IdealBoard along û, and across û the board's proportional gain KP (N/mm a link) against
+    the operator's link forces less the host's force feed-forward across û: the servo yields
+    across the soft direction as the real one does before its integral catches up."""
+
+    KP = 0.6
+
+    def run(self, steps, pushing=True, with_wrench=False):
+        for _ in range(steps):
+            c = self.pipe.step(self.telemetry(pushing, with_wrench), 1e-3)
+            goal = c.ref_mm.copy()
+            if c.soft_dir is not None:
+                u = c.soft_dir
+                J = self.kin.jacobian(self.h)
+                F_op = np.linalg.solve(J.T, self.wrench(pushing))
+                across = F_op + c.force_ff_n
+                across = across - u * (u @ across)
+                goal = c.ref_mm + u * (float(u @ F_op) / c.k_soft_n_mm) + across / self.KP
+            self.ell = self.ell + self.ALPHA * (goal - self.ell)
+        return c
+
+
+def _cross_error_mm(rig, tau_s):
+    pipe = make(rig, board_table(0.05, board_cross_time_constant_s=tau_s))
+    m = tared(pipe, YieldingBoard(pipe, TOP, [0.1, 0.0, -0.5]))
+    c = m.run(2500)
+    e = c.ref_mm - m.ell
+    return float(np.linalg.norm(e - c.soft_dir * (c.soft_dir @ e)))
+
+
+def test_the_cross_hold_takes_back_the_servos_yield_across_the_soft_direction(rig):
+    off, on = _cross_error_mm(rig, 0.0), _cross_error_mm(rig, 0.05)
+    assert off > 0.05  # mm: the yield is there without it
+    assert on < 0.1 * off

@@ -121,6 +121,22 @@ def hold_load_n(load_n: np.ndarray | None, u_hat: np.ndarray, e_mm: np.ndarray, 
     return load_n + u * (ki_dt_n_mm * p)
 
 
+def cross_hold_n(hold_n: np.ndarray | None, u_hat: np.ndarray, e_mm: np.ndarray, gain_n_mm: float,
+                 limit_n: float) -> np.ndarray:
+    """The host's integral across the soft direction (6,) N, force feed-forward: hold + gain·(I − ûûᵀ)e
+    with e = ℓ_ref − ℓ (mm) and gain = kp·dt/τ (N/mm), its part along the current û removed (along û
+    the finger must meet the spring alone) and each link clamped to ±``limit_n``. Across û the
+    board's own servo is kp = 0.6 N/mm a link with a 1.2 s integral: under a 1 N push at seed 1's
+    point it yields 0.7 mm across the push and 8 % more along it, 15 % off the rendered stiffness;
+    this integral takes that yield back within τ."""
+    u = np.asarray(u_hat, dtype=float)
+    e = np.asarray(e_mm, dtype=float)
+    h = np.zeros(6) if hold_n is None else np.asarray(hold_n, dtype=float)
+    h = h + gain_n_mm * (e - u * float(u @ e))
+    h = h - u * float(u @ h)
+    return np.clip(h, -limit_n, limit_n)
+
+
 def secant_link_direction(ik, h_d: np.ndarray, ell_rest_mm: np.ndarray, s: np.ndarray, delta_mm: np.ndarray,
                           min_mm: float) -> np.ndarray:
     """u = (IK(H_d + δ s) − IK(H_d)) / δ (6,) with δ = sᵀΔ (the platform's displacement along s,

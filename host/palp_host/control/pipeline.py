@@ -84,6 +84,8 @@ _BOARD_RANGES = (  # [control] board_* keys: (name, min, max)
     ("board_friction_comp", 0.0, 1.0),
     ("board_travel_mm", 1.0, 100.0),
     ("board_wall_n_mm", 0.0, 10.0),
+    ("board_cross_time_constant_s", 0.0, 1e4),
+    ("board_cross_limit_n", 0.0, 15.0),
 )
 
 
@@ -164,6 +166,13 @@ class ControlConfig:
     # running into its stroke once the board's spring force saturates.
     board_travel_mm: float = 25.0
     board_wall_n_mm: float = 0.3
+    # The host's integral across û (control/board.cross_hold_n): the link error across the soft
+    # direction, integrated with gain board_kp_n_mm / this time constant (s; 0 = off) into force
+    # feed-forward, each link clamped to board_cross_limit_n (N). The board's own integral there
+    # takes 1.2 s (x_kp / x_ki), and until it has, its 0.6 N/mm a link yields to the push: seed 1's
+    # 1 N/mm peak showed as 0.867 N/mm without this, 0.90 with it.
+    board_cross_time_constant_s: float = 0.1
+    board_cross_limit_n: float = 5.0
 
     def refmodel_config(self) -> RefModelConfig:
         return RefModelConfig(self.a, self.b, self.c, self.render_mode, self.render_omega_rad_s, self.render_zeta,
@@ -294,6 +303,7 @@ class Pipeline:
         self._board_hold: tuple[np.ndarray, np.ndarray] | None = None  # last contact's (K⁻¹ world, normal platform)
         self._board_default: tuple[np.ndarray, np.ndarray] | None = None  # the surface under the hand origin
         self._board_load: np.ndarray | None = None  # force feed-forward along û (N, per link), see board_kp_n_mm
+        self._board_cross: np.ndarray | None = None  # force feed-forward across û (N, per link), cross_hold_n
         self.board_soft = False  # the soft direction is on (latched once the tared rig rests at H_d)
         self._board_dir: np.ndarray | None = None  # filtered direction (world), see _board_direction
         self._board_g0: np.ndarray | None = None  # the static load per link when the soft direction started
@@ -338,6 +348,7 @@ class Pipeline:
         self.detector.reset()
         self._board_hold = None
         self._board_load = None
+        self._board_cross = None
         self.board_soft = False
         self._board_dir = None
         self._board_g0 = None
@@ -623,6 +634,10 @@ class Pipeline:
                 self._board_load = board.hold_load_n(self._board_load, soft, self._ref_rest - ell,
                                                      cc.board_kp_n_mm, ks * dt_s / cc.board_hold_time_constant_s,
                                                      contact is None and self._untouched(wrench_world))
+                if cc.board_cross_time_constant_s > 0.0:
+                    self._board_cross = board.cross_hold_n(
+                        self._board_cross, soft, self._ref_rest - ell,
+                        cc.board_kp_n_mm * dt_s / cc.board_cross_time_constant_s, cc.board_cross_limit_n)
         force_ff = self._force_ff(F_e, self._J_rest)
         if self._board_load is not None:
             # + the static load's change since the soft direction started (the tare wrench through
@@ -632,6 +647,8 @@ class Pipeline:
             if self._board_g0 is None:
                 self._board_g0 = self.gravity_ff_n.copy()
             force_ff = force_ff + self._board_load + (self.gravity_ff_n - self._board_g0)
+            if self._board_cross is not None:
+                force_ff = force_ff + self._board_cross
             cal = self.observer.calibration
             if cc.board_friction_comp > 0.0 and cal is not None:
                 force_ff = force_ff + board.friction_comp_n(soft, self.observer.link_speed_mm_s, cal,

@@ -103,10 +103,14 @@ def trimmed(mask: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
-def run_trip(trip: Trip, out: Path, quick: bool, stem: str, calibration: str = "auto"):
-    """One round trip (``[calibration] mode`` = ``calibration``), logged to ``out/<stem>.mcap``."""
+def run_trip(trip: Trip, out: Path, quick: bool, stem: str, calibration: str = "auto", mode: str = "paper"):
+    """One round trip (``[calibration] mode`` = ``calibration``, render mode ``mode``: the
+    scenario's default G_r for "paper", else rendering.control_table), logged to ``out/<stem>.mcap``."""
+    from palp_host.analysis.experiments import rendering
+
     log = out / f"{stem}.mcap"
-    summary = common.run_scenario(scenario(trip, quick, calibration), log)
+    text = scenario(trip, quick, calibration) + ("" if mode == "paper" else rendering.control_table(mode))
+    summary = common.run_scenario(text, log)
     s = common.read_series(log)
     sel = pressing(s)
     if sel.sum() < 100:

@@ -58,6 +58,7 @@ def run_one(out: Path, quick: bool, sensing: str, mode: str) -> dict:
             raise
         nan = float("nan")  # the session failed: NaN metrics with the reason, the other runs still report
         return {"summary": {"error": str(exc)}, "log": None, "series": None, "peak_raw": nan, "peak_smooth": nan,
+                "peak_eq12": nan, "cos_delta_r_hat": nan,
                 "lag_s": nan, "lag_kd_s": nan, "error": {"rms_pct": nan}, "error_host": {"rms_pct": nan},
                 "failed": str(exc)}
     s = common.read_series(log)
@@ -69,11 +70,22 @@ def run_one(out: Path, quick: bool, sensing: str, mode: str) -> dict:
                       np.nan)
     k_smooth = metrics.moving_median(k_true, SMOOTH_SAMPLES)
     kd = np.where(sel, s.k_target, np.nan)
+    # Eq. 12's own measure, |f| / |Δ·R̂| (R̂ the contact point's direction from the hand origin):
+    # Eq. 16's K = diag(c, c, 1.87c) moves the platform off R̂, so |f|/|Δ| under-reads it by the cosine
+    home = rendering.true_home_mm(s, log)
+    delta = s.true_h[:, :3] - home
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r_hat = s.true_point_mm / np.linalg.norm(s.true_point_mm, axis=1)[:, None]
+        along = np.abs(np.sum(delta * r_hat, axis=1))
+        k_eq12 = np.where(sel & (along >= 0.05), np.linalg.norm(s.true_force_n, axis=1) / along, np.nan)
+        cosine = along / np.linalg.norm(delta, axis=1)
     return {"summary": summary, "log": str(log), "series": s, "sel": sel, "k_model": k_model, "k_true": k_true,
             "k_smooth": k_smooth,
             "peak_raw": float(np.nanmax(k_true[sel])), "peak_smooth": float(np.nanmax(k_smooth[sel])),
             "lag_s": measured_lag(s.t_s[sel], k_true[sel], k_model[sel]),
             "lag_kd_s": measured_lag(s.t_s[sel], kd[sel], k_model[sel]),
+            "peak_eq12": float(np.nanmax(metrics.moving_median(k_eq12, SMOOTH_SAMPLES)[sel])),
+            "cos_delta_r_hat": float(np.nanmedian(cosine[sel])),
             "error": metrics.relative_error(k_smooth, k_model),
             "error_host": metrics.relative_error(metrics.moving_median(np.where(sel, s.k_realized, np.nan),
                                                                        SMOOTH_SAMPLES), k_model)}
@@ -103,8 +115,10 @@ def run(out: Path, quick: bool) -> dict:
             row(f"{sensing}, {mode}: lag of K_d at the detected point (detection part)", r["lag_kd_s"], "s"),
             row(f"{sensing}, {mode}: realized vs model error, RMS (51 ms median)", r["error"]["rms_pct"], "%",
                 paper="almost satisfactory"),
+            row(f"{sensing}, {mode}: peak of Eq. 12's |f|/|Δ·R̂| (plant truth, 51 ms median)", r["peak_eq12"], "N/mm"),
+            row(f"{sensing}, {mode}: cosine of Δ to R̂, median", r["cos_delta_r_hat"], ""),
         ]
-    keep = ("peak_raw", "peak_smooth", "lag_s", "lag_kd_s", "error", "error_host")
+    keep = ("peak_raw", "peak_smooth", "lag_s", "lag_kd_s", "error", "error_host", "peak_eq12", "cos_delta_r_hat")
     return result(EXPERIMENT, quick=quick, rows=rows,
                   metrics={f"{k[0]}/{k[1]}": {n: r[n] for n in keep} for k, r in runs.items()}
                   | {"smooth_samples": SMOOTH_SAMPLES, "lag_window_s": LAG_WINDOW_S},
@@ -112,6 +126,10 @@ def run(out: Path, quick: bool) -> dict:
                   notes=["Model = Eq. 17 at the plant's true contact point; realized = the plant's true finger "
                          "force over the platform's true displacement; samples with the true force ≥ 0.6 N and a "
                          "detected contact (press ramps excluded).",
+                         "Eq. 12 defines the displayed stiffness along R̂, the contact point's direction from the "
+                         "hand origin: (K_d Δ·R̂)² = Σ (K_i Δ_i)². Eq. 16's K = diag(c, c, 1.87c) (this rig's JᵀJ "
+                         "ratio) moves the platform off R̂, so an exact admittance reads |f|/|Δ| = K_d·cos(Δ, R̂); "
+                         "the target is held to |f|/|Δ| all the same, with Eq. 12's measure and the cosine beside it.",
                          "paper = Eq. 5's G_r; fast = the scheduled second-order model; board = the board's "
                          "servo soft along one link direction (docs/RENDERING.md); "
                          "plant noise on, default (non-nominal) rig unit, calibrated by the default [calibration] mode = \"auto\"."])
