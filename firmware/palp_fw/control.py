@@ -122,7 +122,10 @@ class LinkControl:
         # position servo
         self.kp_q10 = q(p("x_kp_n_mm"), 10, 40000)                  # mN/um; * 2e4 um < 8.2e8
         self.kd_q12 = q(p("x_kd_n_mm_s"), 12, 4096)                 # mN per um/s; * 2e5 < 8.2e8
-        self.ki_q16 = q(p("x_ki_n_mm_s") * dt, 16, 40000)           # mN per um per tick
+        self.ki_q16 = q(p("x_ki_n_mm_s") * dt, 16, 4000)            # mN per um per tick; * 2e4 um = 8e7
+        # ...so the integrator's sum, xint (<= 15 N << 16 = 9.8e8) + ki * e, stays under 2^30 (a
+        # small int on a 32-bit port: with the old 40000 it reached 1.78e9 and allocated in the
+        # tick); 4000 is 61 N/(mm s) at 1 kHz, 120 times the default
         self.ilim_q16 = q(p("x_ilim_n") * 1000.0, 16, 15000 << 16)  # <= 15 N
         self.fmax = int(p("x_fmax_n") * 1000.0)
         self.fmax = clamp(self.fmax, 0, _E_F_MAX)

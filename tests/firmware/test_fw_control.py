@@ -137,3 +137,10 @@ def test_valve_commands_stay_12_bit_and_ints_stay_small_for_any_input(enc, pres,
 @given(a=st.integers(0, 65535), d=st.integers(-32768, 32767))
 def test_seq_delta_undoes_16_bit_wrap(a, d):
     assert seq_delta((a + d) & 0xFFFF, a) == d
+
+
+def test_the_position_integrators_sum_stays_a_small_int_at_the_top_of_its_ranges():
+    from palp_fw.kernels import _E_POS_MAX
+
+    c = _ctl(x_ki_n_mm_s=1000.0, x_ilim_n=15.0)
+    assert c.ilim_q16 + c.ki_q16 * _E_POS_MAX < 1 << 30
