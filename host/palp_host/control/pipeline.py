@@ -148,8 +148,13 @@ class ControlConfig:
     # rest pose along s, at least this far (mm; control/board.secant_link_direction).
     # d in contact: "normal" (the contact's surface normal: a lateral push, the pad's friction,
     # meets the stiff servo) or "push" (opposite the operator's force).
+    # Sensorless, the direction closes a loop: the estimated force moves the detected point, its
+    # normal turns û, the servo's stiff gain across û changes the pressures the estimate reads.
+    # With 0.1 s the platform vibrated at ~30 Hz on the servo-valve rig (0.11 / 0.15 mm RMS in x / z
+    # at 10-50 Hz, 2.6 kPa in p1, the contact point 17 mm RMS off on the 5 mm lump); 0.25 s held it
+    # (0.45 kPa, 3.1 mm), as still as the fast mode's.
     board_direction: str = "normal"
-    board_direction_time_constant_s: float = 0.1
+    board_direction_time_constant_s: float = 0.25
     board_secant_min_mm: float = 1.0
     # A push direction further than this from the filtered one (deg) is not followed: a real push
     # turns through the filter, while the inertia an F/T sensor reads in a rebound can point
