@@ -241,3 +241,15 @@ def test_a_nan_after_the_crossing_does_not_hide_it():
     assert metrics.minus_3db_frequency([1.0, 10.0, 20.0], [1.0, 0.5, float("nan")]) == pytest.approx(
         metrics.minus_3db_frequency([1.0, 10.0], [1.0, 0.5]))
     assert metrics.gains_measured([1.0, 0.9])
+
+
+def test_band_rms_is_the_sines_rms_inside_the_band_and_nothing_outside():
+    t = np.arange(4000) * 1e-3
+    x = np.column_stack([0.2 * np.sin(2 * np.pi * 30.0 * t), 5.0 * np.sin(2 * np.pi * 2.0 * t) + 3.0])
+    got = metrics.band_rms(x, 1e-3, 10.0, 50.0)
+    assert got[0] == pytest.approx(0.2 / math.sqrt(2.0), rel=1e-6)
+    assert got[1] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_band_rms_of_too_few_samples_is_nan():
+    assert np.isnan(metrics.band_rms(np.zeros((10, 3)), 1e-3, 10.0, 50.0)).all()

@@ -32,10 +32,13 @@ class IdealBoard(IdealRig):
             goal = c.ref_mm.copy()
             if c.soft_dir is not None:
                 J = self.kin.jacobian(self.h)
-                F_op = np.linalg.solve(J.T, self.wrench(pushing))
-                goal = c.ref_mm + c.soft_dir * (float(c.soft_dir @ F_op) / c.k_soft_n_mm)
+                goal = self.balance(c, np.linalg.solve(J.T, self.wrench(pushing)))
             self.ell = self.ell + self.ALPHA * (goal - self.ell)
         return c
+
+    def balance(self, c, F_op):
+        """Where the links come to rest under the operator's link forces F_op (N)."""
+        return c.ref_mm + c.soft_dir * (float(c.soft_dir @ F_op) / c.k_soft_n_mm)
 
 
 def normal_k_inv(n, k_d, k_t=0.5):
@@ -284,19 +287,10 @@ class YieldingBoard(IdealBoard):
 
     KP = 0.6
 
-    def run(self, steps, pushing=True, with_wrench=False):
-        for _ in range(steps):
-            c = self.pipe.step(self.telemetry(pushing, with_wrench), 1e-3)
-            goal = c.ref_mm.copy()
-            if c.soft_dir is not None:
-                u = c.soft_dir
-                J = self.kin.jacobian(self.h)
-                F_op = np.linalg.solve(J.T, self.wrench(pushing))
-                across = F_op + c.force_ff_n
-                across = across - u * (u @ across)
-                goal = c.ref_mm + u * (float(u @ F_op) / c.k_soft_n_mm) + across / self.KP
-            self.ell = self.ell + self.ALPHA * (goal - self.ell)
-        return c
+    def balance(self, c, F_op):
+        u = c.soft_dir
+        across = F_op + c.force_ff_n
+        return super().balance(c, F_op) + (across - u * (u @ across)) / self.KP
 
 
 def _cross_error_mm(rig, tau_s):

@@ -18,7 +18,7 @@ import numpy as np
 
 from palp_host.analysis.experiments import seed2_common
 from palp_host.analysis.experiments.base import Experiment, result, row
-from palp_host.analysis.experiments.seed2_fig12 import RUNS, Case, draw, run_cases
+from palp_host.analysis.experiments.seed2_fig12 import RUNS, Case, draw, run_cases, vibration_row
 
 CASE = Case(5.0, 10.0)
 TARGET_PCT = 70.0
@@ -79,6 +79,7 @@ def run(out: Path, quick: bool) -> dict:
                 float(np.median(finite_kd)) if finite_kd else None, "s"),
             row(f"{sensing}, {mode}: lump edge → half the realized rise, median",
                 float(np.median(finite)) if finite else None, "s"),
+            vibration_row(f"{sensing}, {mode}", m),
         ]
     return result(EXPERIMENT, quick=quick, rows=rows, metrics={"runs": metrics_out,
                                                                 "centre_depth_mm": CASE.centre_depth_mm},

@@ -229,3 +229,19 @@ def relative_rms_pct(est: np.ndarray, truth: np.ndarray) -> dict:
     rms = float(np.sqrt(np.mean(e ** 2)))
     return {"rms_pct": 100.0 * rms / mean_truth if mean_truth > 0 else math.nan, "mean_truth": mean_truth,
             "n": int(ok.sum())}
+
+
+def band_rms(x: np.ndarray, dt_s: float, lo_hz: float, hi_hz: float) -> np.ndarray:
+    """RMS of each column of ``x`` (uniformly sampled every ``dt_s``) within [lo_hz, hi_hz), by an
+    FFT mask after removing the mean: a vibration's size apart from the motion the script asks
+    for. NaN for fewer than 32 finite rows."""
+    x = np.asarray(x, float)
+    x = x.reshape(len(x), -1)
+    ok = np.all(np.isfinite(x), axis=1)
+    if ok.sum() < 32:
+        return np.full(x.shape[1], math.nan)
+    x = x[ok] - x[ok].mean(axis=0)
+    X = np.fft.rfft(x, axis=0)
+    f = np.fft.rfftfreq(len(x), dt_s)
+    X[(f < lo_hz) | (f >= hi_hz)] = 0.0
+    return np.sqrt(np.mean(np.fft.irfft(X, n=len(x), axis=0) ** 2, axis=0))

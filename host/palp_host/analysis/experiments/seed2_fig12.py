@@ -11,6 +11,7 @@ sensorless).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -179,6 +180,28 @@ def draw(runs, out: Path, name: str = "seed2-fig12", title: str = "Fig. 12 (seed
     return common.save_figure(fig, out / f"{name}.png")
 
 
+VIBRATION_BAND_HZ = (10.0, 50.0)
+"""The band of the platform's vibration row: above the tracing's own motion, around the ~30 Hz the
+sensorless board display once rang at (docs/RENDERING.md, the soft direction's filter)."""
+
+
+def vibration_mm(s) -> list[float]:
+    """RMS (mm) of the platform's true x, y, z in VIBRATION_BAND_HZ over the samples in contact
+    (first to last), NaN without a session."""
+    if s is None or not s.in_contact.any():
+        return [math.nan] * 3
+    i = np.flatnonzero(s.in_contact)
+    dt = float(np.median(np.diff(s.t_s)))
+    return [float(v) for v in metrics.band_rms(s.true_h[i[0]:i[-1] + 1, :3], dt, *VIBRATION_BAND_HZ)]
+
+
+def vibration_row(label: str, m: dict) -> dict:
+    """The report row of a run's ``vibration_mm``."""
+    v = m.get("vibration_mm") or [math.nan] * 3
+    return row(f"{label}: platform vibration {VIBRATION_BAND_HZ[0]:g}–{VIBRATION_BAND_HZ[1]:g} Hz in contact, "
+               "RMS x / y / z (plant truth)", " / ".join(f"{x:.3f}" for x in v), "mm")
+
+
 def run_cases(cases, out: Path, quick: bool) -> tuple[list, list, list, dict]:
     """Every case in every (sensing, mode) of RUNS: (runs for draw, logs, sessions, metrics)."""
     runs, logs, sessions, per_case = [], [], [], {}
@@ -196,7 +219,7 @@ def run_cases(cases, out: Path, quick: bool) -> tuple[list, list, list, dict]:
                                                                if k != "k_smooth"}
                 continue
             s = common.read_series(log)
-            m = analyse(s, case, rendering.true_home_mm(s, log))
+            m = analyse(s, case, rendering.true_home_mm(s, log)) | {"vibration_mm": vibration_mm(s)}
             by_run[(sensing, mode)] = (s, m)
             logs.append(str(log))
             per_case[f"{case.label}, {sensing}, {mode}"] = {k: v for k, v in m.items() if k != "k_smooth"}
@@ -228,6 +251,7 @@ def run(out: Path, quick: bool) -> dict:
                             met=m["worst_peak_pct"] >= TARGET_PCT, why=why))
             rows.append(row(f"{case.label}, {sensing}, {mode}: peak position error (max)",
                             m["max_abs_position_error_mm"], "mm"))
+            rows.append(vibration_row(f"{case.label}, {sensing}, {mode}", m))
     return result(EXPERIMENT, quick=quick, rows=rows, metrics={"cases": per_case, "force_n": FORCE_N,
                                                                 "lump_depth_mm": LUMP_DEPTH_MM},
                   figures=[fig], logs=logs, sessions=sessions,
