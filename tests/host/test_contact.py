@@ -223,3 +223,58 @@ def test_missing_embree_warns_loudly_and_still_answers(monkeypatch, sphere_mesh)
         s = MeshSurface(sphere_mesh)
     assert s.engine == "every-polygon"
     assert s.intersect(np.zeros(3), np.array([0.0, 0.0, -1.0]))[0][2] == pytest.approx(R_SHELL, rel=1e-3)
+
+
+def test_line_filter_keeps_a_fixed_point_while_the_force_ramps():
+    # f and τ = r × f through the same linear filter stay a wrench of the same point r: the line
+    # filter must not move a stationary contact, however fast the push changes
+    det = ContactDetector(SphereSurface(R_SHELL), ContactConfig(line_filter_time_constant_s=0.02))
+    p = np.array([-21.4, 37.0, 74.0])
+    p = p / np.linalg.norm(p) * R_SHELL
+    n = p / R_SHELL
+    for k in range(400):
+        mag = min(2.0, 0.01 * k) * (1.0 + 0.3 * math.sin(0.2 * k))
+        c = det.update(-n * mag, np.cross(p, -n * mag), 1e-3)
+        if c is not None:
+            np.testing.assert_allclose(c.point_mm, p, atol=1e-9)
+            np.testing.assert_allclose(c.force_n, -n * mag)  # the reported force is unfiltered
+    assert c is not None
+
+
+def test_line_filter_is_the_first_order_low_pass_of_the_wrench():
+    cfg = ContactConfig(line_filter_time_constant_s=0.01)
+    det = ContactDetector(None, cfg)
+    rng = np.random.default_rng(3)
+    w = rng.normal(size=(50, 6))
+    alpha = math.exp(-1e-3 / 0.01)
+    ref = w[0].copy()
+    for k in range(50):
+        f, tau = det._line_wrench(w[k, :3], w[k, 3:], 1e-3)
+        if k:
+            ref = alpha * ref + (1.0 - alpha) * w[k]
+        np.testing.assert_allclose(np.concatenate((f, tau)), ref, rtol=1e-12, atol=1e-15)
+    det.reset()  # forgets the filter: the next wrench starts it afresh
+    f, tau = det._line_wrench(w[7, :3], w[7, 3:], 1e-3)
+    np.testing.assert_allclose(np.concatenate((f, tau)), w[7])
+    # without a time step (or with the filter off) the line is drawn from the wrench as given
+    f, tau = ContactDetector(None, ContactConfig(line_filter_time_constant_s=0.0))._line_wrench(w[1, :3], w[1, 3:], 1e-3)
+    np.testing.assert_allclose(np.concatenate((f, tau)), w[1])
+    f, tau = det._line_wrench(w[2, :3], w[2, 3:], None)
+    np.testing.assert_allclose(np.concatenate((f, tau)), w[2])
+
+
+def test_line_filter_takes_noise_out_of_the_point():
+    # torque noise of σ moves the line by ~σ/|f|; the filter averages it down
+    rng = np.random.default_rng(5)
+    p = np.array([0.0, 0.0, R_SHELL])
+    f = np.array([0.0, 0.0, -1.0])
+    errs = {}
+    for tc in (0.0, 0.02):
+        det = ContactDetector(SphereSurface(R_SHELL), ContactConfig(line_filter_time_constant_s=tc))
+        e = []
+        for k in range(2000):
+            c = det.update(f, np.cross(p, f) + rng.normal(0.0, 1.0, 3), 1e-3)
+            if k > 200:
+                e.append(np.linalg.norm(c.point_mm - p))
+        errs[tc] = float(np.sqrt(np.mean(np.square(e))))
+    assert errs[0.02] < 0.25 * errs[0.0]

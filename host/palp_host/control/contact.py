@@ -33,14 +33,26 @@ from palp_common.config import require_range
 
 @dataclass(frozen=True)
 class ContactConfig:
-    """Force thresholds (N) on |f_t| for contact on / off (hysteresis: off < on)."""
+    """Force thresholds (N) on |f_t| for contact on / off (hysteresis: off < on).
+
+    line_filter_time_constant_s: first-order low-pass on the wrench (f, τ) that Eq. 9's line is
+    drawn from (0 = none); the thresholds and the reported force stay unfiltered. A common linear
+    filter of f and τ = r × f leaves the line of a fixed contact point r where it is (both scale
+    alike), so the filter takes noise out of the point without biasing it; it lags only a point
+    that moves (20 ms at a 10 mm/s slide: 0.2 mm). The noise is what dominates the sensorless
+    point error: on seed 2 Fig. 7's calibrated unit the observer's pressure noise and speed
+    quantization move the line by 1.25 mm p99 at 1.2 N (0.24 mm with the plant's noiseless
+    forces); 20 ms took it to 0.89 mm in a replay of the log.
+    """
 
     on_threshold_n: float = 0.3
     off_threshold_n: float = 0.15
+    line_filter_time_constant_s: float = 0.02
 
     def validate(self, where: str) -> None:
         require_range(where, "on_threshold_n", self.on_threshold_n, 1e-6, 100.0)
         require_range(where, "off_threshold_n", self.off_threshold_n, 0.0, self.on_threshold_n)
+        require_range(where, "line_filter_time_constant_s", self.line_filter_time_constant_s, 0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -234,19 +246,46 @@ class MeshSurface:
 
 
 class ContactDetector:
-    """Eq. 9 line ∩ surface with a force threshold and hysteresis. Keeps only the on/off state."""
+    """Eq. 9 line ∩ surface with a force threshold and hysteresis. Keeps the on/off state and
+    the line filter's state (see ContactConfig.line_filter_time_constant_s)."""
 
     def __init__(self, surface, cfg: ContactConfig | None = None):
         self.surface = surface
         self.cfg = cfg or ContactConfig()
         self.active = False
+        self._line_w: np.ndarray | None = None  # filtered [f, τ], platform frame
+        self._alpha_dt = math.nan
+        self._alpha = 0.0
 
     def reset(self) -> None:
         self.active = False
+        self._line_w = None
 
-    def update(self, f_platform: np.ndarray, tau_platform: np.ndarray) -> Contact | None:
-        """Contact for this force (N) and torque about the hand origin (N·mm), platform frame."""
+    def _line_wrench(self, f: np.ndarray, tau, dt_s: float | None) -> tuple[np.ndarray, np.ndarray]:
+        """(f, τ) for the line: through the first-order filter (zero-order hold, α = e^{−dt/T})
+        when a time step is given, else as they are. Called every cycle, in contact or not, so
+        the filter is settled when a touch begins."""
+        tc = self.cfg.line_filter_time_constant_s
+        if dt_s is None or not tc > 0.0:
+            return f, np.asarray(tau, dtype=float)
+        if dt_s != self._alpha_dt:
+            if not dt_s > 0.0:
+                raise ValueError(f"contact: time step must be > 0 s, got {dt_s!r}")
+            self._alpha = math.exp(-dt_s / tc)
+            self._alpha_dt = dt_s
+        w = np.concatenate((f, np.asarray(tau, dtype=float)))
+        if self._line_w is None:
+            self._line_w = w
+        else:
+            self._line_w = self._alpha * self._line_w + (1.0 - self._alpha) * w
+        return self._line_w[:3], self._line_w[3:]
+
+    def update(self, f_platform: np.ndarray, tau_platform: np.ndarray, dt_s: float | None = None) -> Contact | None:
+        """Contact for this force (N) and torque about the hand origin (N·mm), platform frame.
+        dt_s: the time since the last call (s), which runs the line filter; None draws the
+        line from this call's wrench alone."""
         f = np.asarray(f_platform, dtype=float)
+        f_line, tau_line = self._line_wrench(f, tau_platform, dt_s)
         mag = math.sqrt(float(f @ f))
         threshold = self.cfg.off_threshold_n if self.active else self.cfg.on_threshold_n
         if not mag >= threshold or mag == 0.0:
@@ -255,7 +294,7 @@ class ContactDetector:
         self.active = True
         if self.surface is None:
             return None
-        foot, d = wrench_line(f, tau_platform)
+        foot, d = wrench_line(f_line, tau_line)
         hit = self.surface.intersect(foot, d)
         if hit is None:
             return None

@@ -437,7 +437,7 @@ class Pipeline:
 
         # --- contact, tissue, allocation (platform frame for the surface)
         f_p = R.T @ f_world
-        contact = self.detector.update(f_p, R.T @ tau_world) if self.tared else None
+        contact = self.detector.update(f_p, R.T @ tau_world, dt_s) if self.tared else None
         delta = h[:3] - self.h_d[:3]
         depth = 0.0
         if contact is not None:
@@ -683,7 +683,7 @@ class Pipeline:
         f_world = wk[6:9]
         f_p = wk[12:15]
         R = wk[18:27].reshape(3, 3)
-        contact = self.detector.update(f_p, wk[15:18]) if self.tared else None
+        contact = self.detector.update(f_p, wk[15:18], dt_s) if self.tared else None
         dx, dy, dz = float(h[0] - self.h_d[0]), float(h[1] - self.h_d[1]), float(h[2] - self.h_d[2])
         depth = 0.0
         if contact is not None:
