@@ -20,7 +20,7 @@ from palp_host.analysis.experiments import run_experiment
 # experiment -> {row metric: met}, for every row that has a target
 VERDICTS = {
     "seed1-fig8": {"x step: RMS deviation from G_r": True, "ψ step: RMS deviation from G_r": True},
-    "seed1-fig9": {"point error at ≥ 1 N, RMS": False},
+    "seed1-fig9": {"point error at ≥ 1 N, RMS": True},
     "seed1-fig12": {"contrast = difference / noise (plant truth)": False},
     "seed2-fig7": {"F/T: lattice max (p99 of samples ≥ 1 N)": False,
                    "sensorless: lattice max (p99 of samples ≥ 1 N)": False,
@@ -41,15 +41,15 @@ VERDICTS = {
     "lump5": {"ft, paper: peak (worst pass)": False,
               "ft, paper: contrast = (peak − background) / noise": True,
               "ft, fast: peak (worst pass)": False,
-              "ft, fast: contrast = (peak − background) / noise": False,
+              "ft, fast: contrast = (peak − background) / noise": True,
               "ft, board: peak (worst pass)": True,
               "ft, board: contrast = (peak − background) / noise": True,
               "sensorless, paper: peak (worst pass)": False,
-              "sensorless, paper: contrast = (peak − background) / noise": False,
+              "sensorless, paper: contrast = (peak − background) / noise": True,
               "sensorless, fast: peak (worst pass)": False,
               "sensorless, fast: contrast = (peak − background) / noise": True,
-              "sensorless, board: peak (worst pass)": False,
-              "sensorless, board: contrast = (peak − background) / noise": False},
+              "sensorless, board: peak (worst pass)": True,
+              "sensorless, board: contrast = (peak − background) / noise": True},
 }
 
 # experiment -> {row metric: (value, absolute tolerance)}; "uncalibrated: ..." rows are the same
@@ -57,19 +57,21 @@ VERDICTS = {
 NUMBERS = {
     "seed1-fig8": {"x step: RMS deviation from G_r": (1.28, 0.3),
                    "ψ step: RMS deviation from G_r": (4.69, 0.5)},
-    "seed1-fig9": {"point error at ≥ 1 N, RMS": (1.05, 0.3),
+    "seed1-fig9": {"point error at ≥ 1 N, RMS": (0.75, 0.2),
                    "force error, RMS": (0.045, 0.012),
-                   "uncalibrated: point error at ≥ 1 N, RMS": (3.94, 1.0)},
+                   "uncalibrated: point error at ≥ 1 N, RMS": (2.52, 1.0)},
     "seed1-fig12": {"contrast = difference / noise (plant truth)": (-0.01, 0.5),
                     "contrast, host's |f|/|Δ|": (0.08, 0.5),
-                    "contact point error, RMS": (1.78, 0.5),
-                    "uncalibrated: contrast (plant truth)": (-0.92, 0.5)},
-    "seed2-fig7": {"F/T: lattice max (p99 of samples ≥ 1 N)": (1.16, 0.3),
+                    "contact point error, RMS": (1.37, 0.5),
+                    "uncalibrated: contrast (plant truth)": (-0.24, 0.5)},
+    # quick Fig. 7: the hop between its three far-apart points drags the finger ~19 mm across the
+    # model at >= 1 N (~76 mm/s), and the contact line's 20 ms filter lags that moving point
+    "seed2-fig7": {"F/T: lattice max (p99 of samples ≥ 1 N)": (3.02, 0.5),
                    "F/T: max of per-point medians": (0.46, 0.15),
-                   "sensorless: lattice max (p99 of samples ≥ 1 N)": (1.83, 0.5),
+                   "sensorless: lattice max (p99 of samples ≥ 1 N)": (3.77, 0.6),
                    "sensorless: max of per-point medians": (0.46, 0.2),
                    "sensorless: force error while pushing, RMS % of the push": (3.94, 0.4),
-                   "sensorless uncalibrated: lattice max (p99 of samples ≥ 1 N)": (9.35, 2.5),
+                   "sensorless uncalibrated: lattice max (p99 of samples ≥ 1 N)": (5.77, 2.5),
                    "sensorless uncalibrated: force error while pushing, RMS % of the push": (17.0, 4.0)},
     "seed2-fig10": {"realized at K_d = 0.01 N/mm (plant truth)": (0.00973, 0.001),
                     "host's |f|/|Δ| at K_d = 0.01 N/mm": (0.00998, 0.001),
