@@ -255,9 +255,22 @@ def test_the_board_defaults_are_the_experiments_preset():
 
     cc = from_dict(PipelineConfig, {"control": {"render_mode": "board"}}, "pipeline").control
     assert (cc.board_zeta, cc.board_mass_kg, cc.board_k_soft_max_n_mm, cc.board_friction_comp,
-            cc.board_direction_time_constant_s, cc.board_cross_time_constant_s) == (
+            cc.board_direction_time_constant_s, cc.board_sensorless_direction_time_constant_s,
+            cc.board_cross_time_constant_s) == (
         rendering.BOARD_ZETA, rendering.BOARD_MASS_KG, rendering.BOARD_K_SOFT_MAX_N_MM, rendering.BOARD_FRICTION_COMP,
-        rendering.BOARD_DIRECTION_TIME_CONSTANT_S, rendering.BOARD_CROSS_TIME_CONSTANT_S)
+        rendering.BOARD_DIRECTION_TIME_CONSTANT_S, rendering.BOARD_SENSORLESS_DIRECTION_TIME_CONSTANT_S,
+        rendering.BOARD_CROSS_TIME_CONSTANT_S)
+
+
+@pytest.mark.parametrize("sensing, tau_key", [("ft", "board_direction_time_constant_s"),
+                                              ("sensorless", "board_sensorless_direction_time_constant_s")])
+def test_the_soft_directions_filter_is_the_sensings_own(rig, sensing, tau_key):
+    pipe = make(rig, {**board_table(0.05), "sensing": sensing})
+    pipe._board_dir = np.array([0.0, 0.0, 1.0])
+    d = pipe._board_direction(np.array([0.0, 0.5, math.sqrt(0.75)]), 1e-3)
+    tau = getattr(pipe.cfg.control, tau_key)
+    frac = 1.0 - math.exp(-1e-3 / tau)
+    assert d[1] == pytest.approx(0.5 * frac / math.hypot(0.5 * frac, 1.0 - frac + frac * math.sqrt(0.75)), rel=1e-9)
 
 
 def test_beyond_the_travel_limit_a_wall_adds_to_k():

@@ -79,6 +79,7 @@ _BOARD_RANGES = (  # [control] board_* keys: (name, min, max)
     ("board_hold_time_constant_s", 0.05, 1e4),
     ("board_soft_within_mm", 1e-3, 100.0),
     ("board_direction_time_constant_s", 0.0, 10.0),
+    ("board_sensorless_direction_time_constant_s", 0.0, 10.0),
     ("board_secant_min_mm", 1e-3, 100.0),
     ("board_direction_gate_deg", 1.0, 180.0),
     ("board_friction_comp", 0.0, 1.0),
@@ -152,9 +153,12 @@ class ControlConfig:
     # normal turns û, the servo's stiff gain across û changes the pressures the estimate reads.
     # With 0.1 s the platform vibrated at ~30 Hz on the servo-valve rig (0.11 / 0.15 mm RMS in x / z
     # at 10-50 Hz, 2.6 kPa in p1, the contact point 17 mm RMS off on the 5 mm lump); 0.25 s held it
-    # (0.45 kPa, 3.1 mm), as still as the fast mode's.
+    # (0.45 kPa, 3.1 mm), as still as the fast mode's: board_sensorless_direction_time_constant_s.
+    # With an F/T sensor the point moves only with the finger, and 0.25 s there cost the quick
+    # 5 mm lump run its every pass (the direction still turning when the finger reached the lump).
     board_direction: str = "normal"
-    board_direction_time_constant_s: float = 0.25
+    board_direction_time_constant_s: float = 0.1
+    board_sensorless_direction_time_constant_s: float = 0.25
     board_secant_min_mm: float = 1.0
     # A push direction further than this from the filtered one (deg) is not followed: a real push
     # turns through the filter, while the inertia an F/T sensor reads in a rebound can point
@@ -314,6 +318,7 @@ class Pipeline:
         self._board_g0: np.ndarray | None = None  # the static load per link when the soft direction started
         self._board_dir_dt = math.nan
         self._board_dir_alpha = 1.0
+        self._sensorless = self.cfg.sensing != "ft"  # this cycle's sensing (step() resolves "auto")
         if self.board:
             ref, self._J_rest = self.kin.ik_with_jacobian(self.h_d)
             self._ell_rest = ref.copy()
@@ -427,6 +432,9 @@ class Pipeline:
         # --- external wrench
         wrench = getattr(tel, "wrench", None)
         use_ft = self.cfg.sensing == "ft" or (self.cfg.sensing == "auto" and wrench is not None)
+        if use_ft == self._sensorless:
+            self._sensorless = not use_ft
+            self._board_dir_dt = math.nan  # the direction filter's α is for the other time constant
         p1, p2 = _vec6(tel, "p1_kpa"), _vec6(tel, "p2_kpa")
         if not math.isfinite(float(p1.sum() + p2.sum())):
             raise PipelineError(f"telemetry pressures are not finite: p1 = {p1.tolist()}, p2 = {p2.tolist()}")
@@ -538,7 +546,7 @@ class Pipeline:
         jump of û would move the platform across the old line against the stiff servo."""
         d = self._board_dir
         cc = self.cfg.control
-        tau = cc.board_direction_time_constant_s
+        tau = cc.board_sensorless_direction_time_constant_s if self._sensorless else cc.board_direction_time_constant_s
         if d is not None and float(d @ target) < math.cos(math.radians(cc.board_direction_gate_deg)):
             target = d  # not a push this display follows (see board_direction_gate_deg)
         if d is None or tau <= 0.0:

@@ -22,7 +22,8 @@ BOARD_MASS_KG = 0.3
 BOARD_FRICTION_COMP = 0.7
 BOARD_K_SOFT_MAX_N_MM = 0.6
 BOARD_K_INV_TIME_CONSTANT_S = 0.005
-BOARD_DIRECTION_TIME_CONSTANT_S = 0.25
+BOARD_DIRECTION_TIME_CONSTANT_S = 0.1
+BOARD_SENSORLESS_DIRECTION_TIME_CONSTANT_S = 0.25
 BOARD_CROSS_TIME_CONSTANT_S = 0.1
 MODEL_MASS_KG = 0.13
 """Seed 2's breast model, which rides above the F/T sensor: the F/T reading carries its inertia."""
@@ -55,6 +56,7 @@ def board_table(zeta: float = BOARD_ZETA, mass_kg: float = BOARD_MASS_KG,
     return _table("board", board_zeta=zeta, board_mass_kg=mass_kg, board_k_soft_max_n_mm=k_soft_max_n_mm,
                   k_inv_time_constant_s=BOARD_K_INV_TIME_CONSTANT_S, board_friction_comp=friction_comp,
                   board_direction_time_constant_s=BOARD_DIRECTION_TIME_CONSTANT_S,
+                  board_sensorless_direction_time_constant_s=BOARD_SENSORLESS_DIRECTION_TIME_CONSTANT_S,
                   board_cross_time_constant_s=BOARD_CROSS_TIME_CONSTANT_S)
 
 
