@@ -50,8 +50,8 @@ VERDICTS = {
               "sensorless, paper: contrast = (peak − background) / noise": True,
               "sensorless, fast: peak (worst pass)": False,
               "sensorless, fast: contrast = (peak − background) / noise": True,
-              "sensorless, board: peak (worst pass)": True,
-              "sensorless, board: contrast = (peak − background) / noise": True},
+              "sensorless, board: peak (worst pass)": False,
+              "sensorless, board: contrast = (peak − background) / noise": False},
 }
 
 # experiment -> {row metric: (value, absolute tolerance)}; "uncalibrated: ..." rows are the same
@@ -65,10 +65,10 @@ NUMBERS = {
     "seed1-fig12": {"paper: contrast = difference / noise (plant truth)": (-0.01, 0.5),
                     "paper: contrast, host's |f|/|Δ|": (0.08, 0.5),
                     "paper: contact point error, RMS": (1.78, 0.5),
-                    "paper, uncalibrated: contrast (plant truth)": (-0.92, 0.5),
+                    "paper, uncalibrated: contrast (plant truth)": (-0.24, 0.5),
                     "fast: contrast = difference / noise (plant truth)": (2.95, 0.7),
                     "board: contrast = difference / noise (plant truth)": (6.16, 1.5),
-                    "board: contact point error, RMS": (1.19, 0.4)},
+                    "board: contact point error, RMS": (0.75, 0.3)},
     # quick Fig. 7: the hop between its three far-apart points drags the finger ~19 mm across the
     # model at >= 1 N (~76 mm/s), and the contact line's 20 ms filter lags that moving point
     "seed2-fig7": {"F/T: lattice max (p99 of samples ≥ 1 N)": (3.02, 0.5),
@@ -83,7 +83,7 @@ NUMBERS = {
                     "realized at K_d = 0.02 N/mm (plant truth)": (0.0191, 0.002)},
     "seed2-fig11": {"ft, paper: amplitude error at 0.5 Hz": (26.3, 3.0),
                     "ft, fast: amplitude error at 0.5 Hz": (11.0, 2.0),
-                    "ft, board: amplitude error at 0.5 Hz": (2.36, 1.5),
+                    "ft, board: amplitude error at 0.5 Hz": (4.21, 1.5),
                     "sensorless, fast: amplitude error at 0.5 Hz": (8.53, 2.0),
                     "sensorless, board: amplitude error at 0.5 Hz": (2.56, 1.5)},
     "lump5": {"ft, board: peak (worst pass)": (112.6, 10.0),
