@@ -158,7 +158,7 @@ def _identification_scenario(scenario, plan: SweepPlan):
     pipe["auto_tare_after_cycles"] = 0
     # The sweeps run under the board's plain position servo whatever the session renders with: in
     # render_mode = "board" the servo is soft along a direction from the first cycle at rest, and
-    # a fit of such sweeps was 12x worse than the nominal model (0.12 N against 0.04 N RMS).
+    # a fit of such sweeps was three times worse than the nominal model (0.12 N against 0.04 N RMS).
     pipe["control"] = {"home_mm_rad": pipe["control"]["home_mm_rad"]}
     pipe["sensing"] = "sensorless"
     # No finger at all: one left at the script's start rests where the sweeps reach (seed 2 Fig. 11
