@@ -162,7 +162,7 @@ def _identification_scenario(scenario, plan: SweepPlan):
     pipe["control"] = {"home_mm_rad": pipe["control"]["home_mm_rad"]}
     pipe["sensing"] = "sensorless"
     # No finger at all: one left at the script's start rests where the sweeps reach (seed 2 Fig. 11
-    # starts it 0.5 mm above the model's top), and a fit of sweeps it touched was 27 mN RMS per link
+    # starts its pad 1 mm above the model's top), and a fit of sweeps it touched was 27 mN RMS per link
     # against 8 mN untouched. The finger's default start is well clear of every model.
     finger = {}
     return dataclasses.replace(scenario, pipeline=from_dict(PipelineConfig, pipe), finger=finger,
