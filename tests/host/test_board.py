@@ -192,7 +192,9 @@ def test_board_mode_cycles_are_bit_identical_run_to_run(rig, monkeypatch):
 
 
 @pytest.mark.parametrize("key, value", [("board_zeta", -1.0), ("board_mass_kg", 20.0),
-                                        ("board_k_soft_max_n_mm", 0.0), ("board_d_soft_max_n_s_mm", 2.0)])
+                                        ("board_k_soft_max_n_mm", 0.0), ("board_d_soft_max_n_s_mm", 2.0),
+                                        ("board_cross_time_constant_s", -0.1), ("board_cross_limit_n", 20.0),
+                                        ("board_sensorless_direction_time_constant_s", -1.0)])
 def test_bad_board_keys_are_named(key, value):
     with pytest.raises(ConfigError, match=f"pipeline.control.*{key}"):
         from_dict(PipelineConfig, {"control": {"render_mode": "board", key: value}}, "pipeline")

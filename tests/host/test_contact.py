@@ -278,3 +278,11 @@ def test_line_filter_takes_noise_out_of_the_point():
                 e.append(np.linalg.norm(c.point_mm - p))
         errs[tc] = float(np.sqrt(np.mean(np.square(e))))
     assert errs[0.02] < 0.25 * errs[0.0]
+
+
+def test_a_bad_line_filter_time_constant_names_the_key():
+    from palp_common.config import ConfigError, from_dict
+    from palp_host.control.pipeline import PipelineConfig
+
+    with pytest.raises(ConfigError, match="contact.line_filter_time_constant_s"):
+        from_dict(PipelineConfig, {"contact": {"line_filter_time_constant_s": -0.02}}, "pipeline")

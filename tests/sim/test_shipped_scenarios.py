@@ -33,3 +33,11 @@ def test_scenario_plant_and_finger_tables_are_valid(path):
     for seg in finger.script:
         for p in ([seg.point_mm] if seg.point_mm else []) + list(seg.points_mm or []):
             f.surface_point(p)  # raises, naming the point, when it is off the model
+
+
+def test_the_board_scenario_is_the_default_session_rendered_by_the_board():
+    default, board = (tomllib.loads(Path(palp_data.path("scenarios", n)).read_text(encoding="utf-8"))
+                      for n in ("default.toml", "board.toml"))
+    assert board.pop("control") == {"render_mode": "board"}
+    drop = ("name", "description")
+    assert {k: v for k, v in board.items() if k not in drop} == {k: v for k, v in default.items() if k not in drop}

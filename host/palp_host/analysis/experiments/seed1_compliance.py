@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from palp_host.analysis.experiments import common, metrics
+from palp_host.analysis.experiments import common, metrics, rendering
 from palp_host.control.tissue import eq17_stiffness
 
 S_P_MM4 = 200.0
@@ -106,8 +106,6 @@ def trimmed(mask: np.ndarray, n: int) -> np.ndarray:
 def run_trip(trip: Trip, out: Path, quick: bool, stem: str, calibration: str = "auto", mode: str = "paper"):
     """One round trip (``[calibration] mode`` = ``calibration``, render mode ``mode``: the
     scenario's default G_r for "paper", else rendering.control_table), logged to ``out/<stem>.mcap``."""
-    from palp_host.analysis.experiments import rendering
-
     log = out / f"{stem}.mcap"
     text = scenario(trip, quick, calibration) + ("" if mode == "paper" else rendering.control_table(mode))
     summary = common.run_scenario(text, log)

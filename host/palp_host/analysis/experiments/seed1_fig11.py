@@ -66,13 +66,12 @@ def run_one(out: Path, quick: bool, sensing: str, mode: str) -> dict:
     if sel.sum() < 100:
         raise common.ExperimentError(f"{stem}: only {int(sel.sum())} samples with the finger pressing in contact")
     k_model = model_stiffness(TRIP, s.true_point_mm)
-    k_true = np.where(sel, rendering.truth_stiffness(s.true_force_n, s.true_h, rendering.true_home_mm(s, log)),
-                      np.nan)
+    home = rendering.true_home_mm(s, log)
+    k_true = np.where(sel, rendering.truth_stiffness(s.true_force_n, s.true_h, home), np.nan)
     k_smooth = metrics.moving_median(k_true, SMOOTH_SAMPLES)
     kd = np.where(sel, s.k_target, np.nan)
     # Eq. 12's own measure, |f| / |Δ·R̂| (R̂ the contact point's direction from the hand origin):
     # Eq. 16's K = diag(c, c, 1.87c) moves the platform off R̂, so |f|/|Δ| under-reads it by the cosine
-    home = rendering.true_home_mm(s, log)
     delta = s.true_h[:, :3] - home
     with np.errstate(invalid="ignore", divide="ignore"):
         r_hat = s.true_point_mm / np.linalg.norm(s.true_point_mm, axis=1)[:, None]
