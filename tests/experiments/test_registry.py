@@ -127,6 +127,16 @@ def test_lump_passes_split_a_reciprocating_trace_into_crossings():
     assert len(seed2_fig12.passes(x, -10.0, 10.0)) == 2
 
 
+def test_lump_passes_survive_a_stall_and_a_jump_at_the_lump():
+    from palp_host.analysis.experiments import seed2_fig12
+
+    t = np.arange(0.0, 8.0, 0.001)
+    x = 25.0 * np.sin(2 * np.pi * t / 8.0 - np.pi / 2)  # −25 → +25 → −25
+    for t0 in (1.95, 2.05):  # held 0.1 s twice inside the lump (|x| < 2.5 mm), then on
+        x[(t > t0) & (t < t0 + 0.1)] = x[np.searchsorted(t, t0)]
+    assert len(seed2_fig12.passes(x, -2.5, 2.5)) == 2
+
+
 def test_lump_passes_ignore_travel_that_misses_the_lump():
     from palp_host.analysis.experiments import seed2_fig12
 

@@ -21,6 +21,18 @@ from palp_host.analysis.experiments import run_experiment
 VERDICTS = {
     "seed1-fig8": {"x step: RMS deviation from G_r": True, "ψ step: RMS deviation from G_r": True},
     "seed1-fig9": {"point error at ≥ 1 N, RMS": True},
+    "seed1-fig11": {"sensorless, paper: peak realized stiffness (51 ms median)": False,
+                    "sensorless, paper: lag of realized behind model": False,
+                    "sensorless, fast: peak realized stiffness (51 ms median)": False,
+                    "sensorless, fast: lag of realized behind model": True,
+                    "sensorless, board: peak realized stiffness (51 ms median)": True,
+                    "sensorless, board: lag of realized behind model": True,
+                    "ft, paper: peak realized stiffness (51 ms median)": False,
+                    "ft, paper: lag of realized behind model": False,
+                    "ft, fast: peak realized stiffness (51 ms median)": False,
+                    "ft, fast: lag of realized behind model": False,
+                    "ft, board: peak realized stiffness (51 ms median)": True,
+                    "ft, board: lag of realized behind model": True},
     "seed1-fig12": {"paper: contrast = difference / noise (plant truth)": False,
                     "fast: contrast = difference / noise (plant truth)": True,
                     "board: contrast = difference / noise (plant truth)": True},
@@ -50,8 +62,8 @@ VERDICTS = {
               "sensorless, paper: contrast = (peak − background) / noise": True,
               "sensorless, fast: peak (worst pass)": False,
               "sensorless, fast: contrast = (peak − background) / noise": True,
-              "sensorless, board: peak (worst pass)": False,
-              "sensorless, board: contrast = (peak − background) / noise": False},
+              "sensorless, board: peak (worst pass)": True,
+              "sensorless, board: contrast = (peak − background) / noise": True},
 }
 
 # experiment -> {row metric: (value, absolute tolerance)}; "uncalibrated: ..." rows are the same
@@ -62,6 +74,10 @@ NUMBERS = {
     "seed1-fig9": {"point error at ≥ 1 N, RMS": (0.75, 0.2),
                    "force error, RMS": (0.045, 0.012),
                    "uncalibrated: point error at ≥ 1 N, RMS": (2.52, 1.0)},
+    # the board's stiffness along the push (control/board.py, stiffness_along_push): 0.89 before it
+    "seed1-fig11": {"sensorless, board: peak realized stiffness (51 ms median)": (0.986, 0.03),
+                    "ft, board: peak realized stiffness (51 ms median)": (0.986, 0.03),
+                    "ft, board: cosine of Δ to R̂, median": (0.956, 0.01)},
     "seed1-fig12": {"paper: contrast = difference / noise (plant truth)": (-0.01, 0.5),
                     "paper: contrast, host's |f|/|Δ|": (0.08, 0.5),
                     "paper: contact point error, RMS": (1.78, 0.5),
@@ -86,9 +102,10 @@ NUMBERS = {
                     "ft, board: amplitude error at 0.5 Hz": (4.21, 1.5),
                     "sensorless, fast: amplitude error at 0.5 Hz": (8.53, 2.0),
                     "sensorless, board: amplitude error at 0.5 Hz": (2.56, 1.5)},
-    "lump5": {"ft, board: peak (worst pass)": (112.6, 10.0),
+    "lump5": {"ft, board: peak (worst pass)": (119.6, 10.0),
               "ft, board: contrast = (peak − background) / noise": (44.9, 10.0),
-              "sensorless, fast: peak (worst pass)": (32.7, 6.0)},
+              "sensorless, fast: peak (worst pass)": (37.9, 6.0),
+              "sensorless, board: peak (worst pass)": (94.2, 12.0)},
 }
 
 _cache: dict[str, dict] = {}

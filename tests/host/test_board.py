@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from palp_common.config import ConfigError, from_dict
 from palp_host.control import board
@@ -50,8 +52,8 @@ def normal_k_inv(n, k_d, k_t=0.5):
 def test_normal_aligned_compliance_gives_the_normal_and_k_d_with_or_without_the_normal():
     n = np.array([0.3, -0.2, 0.9])
     n /= np.linalg.norm(n)
-    for given in (n, None):
-        s, k = board.soft_task_direction(normal_k_inv(n, 0.05), given)
+    for normal in (n, None):
+        s, k = board.soft_task_direction(normal_k_inv(n, 0.05), normal)
         np.testing.assert_allclose(s, n, atol=1e-12)
         assert k == pytest.approx(0.05, rel=1e-12)
 
@@ -82,6 +84,41 @@ def test_a_degenerate_eq16_compliance_moves_as_the_admittance_would_under_a_norm
     np.testing.assert_allclose(s, v / np.linalg.norm(v), atol=1e-12)
     # the displacement along s under a unit push along n is the admittance's C·n
     assert (s @ n) / k == pytest.approx(np.linalg.norm(v), rel=1e-12)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(-1.0, 1.0), min_size=9, max_size=9), st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3))
+def test_along_its_own_direction_the_push_stiffness_is_the_soft_directions_k(a, n):
+    C = np.reshape(a, (3, 3)) @ np.reshape(a, (3, 3)).T + 0.05 * np.eye(3)
+    n = np.asarray(n)
+    assume(np.linalg.norm(n) > 0.1)
+    n = n / np.linalg.norm(n)
+    sk = board.soft_task_direction(C, n)
+    assume(sk is not None and float(sk[0] @ n) > 0.05)
+    assert board.stiffness_along_push(C, sk[0], n) == pytest.approx(sk[1], rel=1e-9)
+
+
+def test_eq16s_push_stiffness_is_stiffer_than_the_compliance_along_s_by_seed_1s_9_percent():
+    C = np.diag([1.0, 1.0, 1.0 / 1.87])  # eq16 at c = 1 N/mm
+    n = np.array([-40.0, 0.0, 75.5]) / np.linalg.norm([-40.0, 0.0, 75.5])  # seed 1's peak, R̂
+    s, k = board.soft_task_direction(C, n)
+    assert board.stiffness_along_push(C, s, n) == pytest.approx(k, rel=1e-12)
+    assert board.stiffness_along(C, s) / k == pytest.approx(0.907, abs=0.002)
+
+
+def test_the_push_stiffness_without_a_push_or_turned_away_from_it_is_the_compliances_own():
+    C = np.diag([2.0, 1.0, 0.5])
+    s = np.array([0.0, 0.0, 1.0])
+    assert board.stiffness_along_push(C, s, None) == pytest.approx(2.0, rel=1e-12)
+    assert board.stiffness_along_push(C, s, np.array([1.0, 0.0, -0.1])) == pytest.approx(2.0, rel=1e-12)
+
+
+def test_the_push_stiffness_stays_inside_ks_eigenvalues():
+    C = np.diag([2.0, 1.0, 0.5])  # K from 0.5 to 2 N/mm
+    s = np.array([1.0, 0.0, 1.0]) / math.sqrt(2.0)
+    # (d·s)/(sᵀK⁻¹d) = (a + b)/(2a + b/2) for d = (a, 0, b): 8 at a = −0.2, b = 1
+    assert board.stiffness_along_push(C, s, np.array([-0.2, 0.0, 1.0])) == pytest.approx(2.0, rel=1e-12)
+    assert board.stiffness_along_push(C, s, np.array([1.0, 0.0, 0.01])) == pytest.approx(1.01 / 2.005, rel=1e-12)
 
 
 def test_zero_compliance_has_no_soft_direction():

@@ -163,6 +163,33 @@ def stiffness_along(k_inv_mm_n: np.ndarray, s: np.ndarray) -> float:
     return 1.0 / c if c > TINY_MM_N else math.inf
 
 
+def stiffness_along_push(k_inv_mm_n: np.ndarray, s: np.ndarray, push_world: np.ndarray | None) -> float:
+    """The stiffness (N/mm) to render along the unit direction s so that a push along the unit
+    direction d (``push_world``, world axes) moves the platform along s as far as the compliance
+    K⁻¹ would: (d·s) / (sᵀK⁻¹d), clamped to K's eigenvalue range.
+
+    At s = K⁻¹d/|K⁻¹d| this is soft_task_direction's K = dᵀK⁻¹d/|K⁻¹d|², the stiffness that gives
+    the admittance's displacement |K⁻¹d| per newton of push, which Eq. 12 measures along R̂. The
+    compliance's own stiffness along s, 1/(sᵀK⁻¹s), is softer whenever d is not an eigenvector of
+    K⁻¹: at seed 1's peak, eq16's K_z = 1.87 K_x turns s 21° off the push and 1/(sᵀK⁻¹s) is 0.91 of
+    it, which showed as a display 9 % soft at every stiffness (seed 1 Fig. 11, 0.44 at 0.5 N/mm).
+    Without d, or where s has turned so far that a product is not positive: stiffness_along."""
+    if push_world is None:
+        return stiffness_along(k_inv_mm_n, s)
+    C = np.asarray(k_inv_mm_n, dtype=float)
+    s = np.asarray(s, dtype=float)
+    d = np.asarray(push_world, dtype=float)
+    nd = math.sqrt(float(d @ d))
+    along = float(s @ d)
+    c = float(s @ (C @ d))
+    if not (nd > 0.0 and along > 0.0 and c > TINY_MM_N * nd):
+        return stiffness_along(C, s)
+    lam = np.linalg.eigvalsh(0.5 * (C + C.T))
+    k_lo = 1.0 / float(lam[-1]) if lam[-1] > TINY_MM_N else math.inf
+    k_hi = 1.0 / float(lam[0]) if lam[0] > TINY_MM_N else math.inf
+    return min(max(along / c, k_lo), k_hi)
+
+
 def friction_comp_n(u_hat: np.ndarray, v_mm_s: np.ndarray, cal, fraction: float) -> np.ndarray:
     """Force feed-forward (6,) N along û that cancels ``fraction`` of the calibrated cylinders'
     friction at link speed v: ûûᵀ·fraction·(c·tanh(v/v_s) + s·tanh(v/v_s)·exp(−(v/v_st)²)), the

@@ -632,7 +632,7 @@ class Pipeline:
                 s_task = self._board_direction(sk[0], dt_s)
                 if contact is not None and k_inv_target is not None:
                     self._board_hold = (k_inv_target, R.T @ s_task)
-                k_task = board.stiffness_along(comp.k_inv, s_task)
+                k_task = board.stiffness_along_push(comp.k_inv, s_task, d_target)
             if sk is not None and math.isfinite(k_task):
                 b = board.task_damping_n_s_mm(k_task, cc.board_mass_kg,
                                               cc.board_zeta if contact is not None else cc.board_free_zeta)

@@ -20,6 +20,7 @@ import numpy as np
 from palp_host.analysis.experiments import common, metrics, rendering, seed2_common
 from palp_host.analysis.experiments.base import Experiment, result, row
 from palp_host.analysis.experiments.seed1_compliance import trimmed
+from palp_host.analysis.plot import split_passes
 
 K_BG, K_LUMP = 0.03, 0.15
 FORCE_N = 0.5
@@ -93,20 +94,20 @@ release_s = 0.3
 """
 
 
-def passes(x_mm: np.ndarray, lo_mm: float, hi_mm: float, lag: int = 100) -> list[tuple[int, int]]:
-    """Index ranges of the passes of a reciprocating trace that cross all of [lo_mm, hi_mm]:
-    runs of one travel direction (sign of x(i + lag) − x(i), so stalls do not split a pass)."""
-    x = metrics.moving_median(np.asarray(x_mm, float), 51)
-    dx = np.full(x.size, np.nan)
-    dx[:-lag] = x[lag:] - x[:-lag]
+def passes(x_mm: np.ndarray, lo_mm: float, hi_mm: float) -> list[tuple[int, int]]:
+    """Index ranges [a, b) of the passes of a reciprocating trace that cross all of [lo_mm, hi_mm].
+
+    The turns are plot.split_passes's: a pass ends only where the path turns back by more than
+    15 % of its span. The finger can stall for ~50 ms at a lump's edge and then jump a few
+    millimetres; a splitter on the local travel direction cut such a pass into pieces that each
+    missed part of the lump, and the run reported no pass at all."""
+    x = np.asarray(x_mm, float)
     out = []
-    for sign in (1, -1):
-        for a, b in metrics.segments(np.isfinite(dx) & (sign * dx > 0.5), min_len=lag):
-            b = min(x.size, b + lag)
-            seg = x[a:b][np.isfinite(x[a:b])]
-            if seg.size and seg.min() <= lo_mm and seg.max() >= hi_mm:
-                out.append((a, b))
-    return sorted(out)
+    for idx in split_passes(x):
+        seg = x[idx]
+        if seg.min() <= lo_mm and seg.max() >= hi_mm:
+            out.append((int(idx[0]), int(idx[-1]) + 1))
+    return out
 
 
 def analyse(s: common.Series, case: Case, home_mm: np.ndarray | None = None) -> dict:
