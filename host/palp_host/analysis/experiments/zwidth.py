@@ -204,9 +204,17 @@ def _reusable_points(quick: bool) -> tuple[dict, str]:
         if p["mode"] in ("paper", "fast"):
             p = {k: (math.nan if v is None else v) for k, v in p.items()}
             pts[(p["rig"], p["mode"], p["k_n_per_mm"], p["zeta"], p["mass_kg"] if p["mode"] == "fast" else None)] = p
-    return pts, (f"The paper and fast points ({len(pts)}) are those of the earlier run in {Path(path).name} "
-                 f"({REUSE_ENV}): both modes are bit-identical across the board mode's change; the board "
-                 "points were measured in this run.")
+    # where the points were measured: the reused run's own provenance when it reused them too
+    import re
+
+    measured = f"the earlier run in {Path(path).name}"
+    for note in old.get("notes", []):
+        m = re.search(r"commit ([0-9a-f]{7,40})", note) if note.startswith("The paper and fast points") else None
+        if m:
+            measured = f"the full run at commit {m.group(1)}, every point measured there"
+    return pts, (f"The paper and fast points ({len(pts)}) are those of {measured} ({REUSE_ENV}): both modes "
+                 "are bit-identical across the board mode's changes since; the board points were measured "
+                 "in this run.")
 
 
 def run(out: Path, quick: bool) -> dict:
