@@ -196,6 +196,24 @@ def test_after_the_contact_ends_the_last_contacts_direction_and_stiffness_hold(r
     assert off.soft_task_dir[0] > 0.3  # the side's normal, not the top's
 
 
+def test_after_an_eq16_contact_ends_its_direction_and_stiffness_hold_as_they_were(rig):
+    # eq16's K_z = 1.87 K_x turns s off the normal; held as the push's direction, not as s, the
+    # free display keeps the contact's s and K (held as s, s turned a further ~20° and K fell ~9 %)
+    side = np.array([-40.0, 0.0, math.sqrt(85.4**2 - 40.0**2)])
+    pipe = make(rig, {**board_table(0.8), "stiffness": {"mode": "eq16"}})
+    m = tared(pipe, IdealBoard(pipe, side, -0.5 * side / np.linalg.norm(side)))
+    on = m.run(2500)
+    assert on.contact is not None
+    f0 = m.force.copy()
+    for i in range(1000):
+        m.force = f0 * (1.0 - i / 1000.0)
+        off = m.run(1)
+    assert off.contact is None
+    off = m.run(1500, pushing=False)
+    np.testing.assert_allclose(off.soft_task_dir, on.soft_task_dir, atol=0.02)
+    assert off.k_soft_task_n_mm == pytest.approx(on.k_soft_task_n_mm, rel=0.02)
+
+
 def test_k_soft_is_capped(rig):
     pipe = make(rig, board_table(5.0, board_k_soft_max_n_mm=0.3))
     m = tared(pipe, IdealBoard(pipe, TOP, [0.0, 0.0, -0.5]))

@@ -631,7 +631,7 @@ class Pipeline:
             if sk is not None:
                 s_task = self._board_direction(sk[0], dt_s)
                 if contact is not None and k_inv_target is not None:
-                    self._board_hold = (k_inv_target, R.T @ s_task)
+                    self._board_hold = (k_inv_target, R.T @ d_target)
                 k_task = board.stiffness_along_push(comp.k_inv, s_task, d_target)
             if sk is not None and math.isfinite(k_task):
                 b = board.task_damping_n_s_mm(k_task, cc.board_mass_kg,
