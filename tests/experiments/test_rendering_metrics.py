@@ -62,3 +62,25 @@ def test_edge_latency_is_from_the_edge_crossing_to_half_the_rise():
 def test_control_table_names_an_unknown_mode():
     with pytest.raises(ValueError, match="'magic'"):
         rendering.control_table("magic")
+
+
+def _zwidth_json(tmp_path, notes):
+    import json
+
+    point = {"rig": "ft", "mode": "paper", "k_n_per_mm": 0.1, "zeta": 1.0, "mass_kg": 0.3, "stable": True}
+    path = tmp_path / "old.json"
+    path.write_text(json.dumps({"quick": False, "metrics": {"points": [point]}, "notes": notes}), encoding="utf-8")
+    return path
+
+
+def test_reused_zwidth_points_keep_the_commit_they_were_measured_at(tmp_path, monkeypatch):
+    old = _zwidth_json(tmp_path, ["The paper and fast points (1) are those of the full run at commit b8a0c2d, ..."])
+    monkeypatch.setenv(zwidth.REUSE_ENV, str(old))
+    pts, note = zwidth._reusable_points(False)
+    assert len(pts) == 1
+    assert "commit b8a0c2d" in note and "old.json" not in note
+
+
+def test_reused_zwidth_points_without_a_provenance_name_their_file(tmp_path, monkeypatch):
+    monkeypatch.setenv(zwidth.REUSE_ENV, str(_zwidth_json(tmp_path, [])))
+    assert "old.json" in zwidth._reusable_points(False)[1]

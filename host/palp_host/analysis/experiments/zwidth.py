@@ -14,6 +14,7 @@ finger force, detrended, has more than ``OSC_LIMIT_N`` RMS above ``OSC_BAND_HZ``
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -205,8 +206,6 @@ def _reusable_points(quick: bool) -> tuple[dict, str]:
             p = {k: (math.nan if v is None else v) for k, v in p.items()}
             pts[(p["rig"], p["mode"], p["k_n_per_mm"], p["zeta"], p["mass_kg"] if p["mode"] == "fast" else None)] = p
     # where the points were measured: the reused run's own provenance when it reused them too
-    import re
-
     measured = f"the earlier run in {Path(path).name}"
     for note in old.get("notes", []):
         m = re.search(r"commit ([0-9a-f]{7,40})", note) if note.startswith("The paper and fast points") else None
