@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from palp_common.config import require_range
+from palp_host.control.lowpass import FirstOrderLowPass
 
 
 @dataclass(frozen=True)
@@ -253,32 +254,20 @@ class ContactDetector:
         self.surface = surface
         self.cfg = cfg or ContactConfig()
         self.active = False
-        self._line_w: np.ndarray | None = None  # filtered [f, τ], platform frame
-        self._alpha_dt = math.nan
-        self._alpha = 0.0
+        self._line_filter = FirstOrderLowPass(self.cfg.line_filter_time_constant_s, "contact line filter")
 
     def reset(self) -> None:
         self.active = False
-        self._line_w = None
+        self._line_filter.reset()
 
     def _line_wrench(self, f: np.ndarray, tau, dt_s: float | None) -> tuple[np.ndarray, np.ndarray]:
-        """(f, τ) for the line: through the first-order filter (zero-order hold, α = e^{−dt/T})
-        when a time step is given, else as they are. Called every cycle, in contact or not, so
-        the filter is settled when a touch begins."""
-        tc = self.cfg.line_filter_time_constant_s
-        if dt_s is None or not tc > 0.0:
+        """(f, τ) for the line: through the line filter (lowpass.FirstOrderLowPass, on [f, τ] in
+        the platform frame) when a time step is given, else as they are. Called every cycle, in
+        contact or not, so the filter is settled when a touch begins."""
+        if dt_s is None:
             return f, np.asarray(tau, dtype=float)
-        if dt_s != self._alpha_dt:
-            if not dt_s > 0.0:
-                raise ValueError(f"contact: time step must be > 0 s, got {dt_s!r}")
-            self._alpha = math.exp(-dt_s / tc)
-            self._alpha_dt = dt_s
-        w = np.concatenate((f, np.asarray(tau, dtype=float)))
-        if self._line_w is None:
-            self._line_w = w
-        else:
-            self._line_w = self._alpha * self._line_w + (1.0 - self._alpha) * w
-        return self._line_w[:3], self._line_w[3:]
+        w = self._line_filter.update(np.concatenate((f, np.asarray(tau, dtype=float))), dt_s)
+        return w[:3], w[3:]
 
     def update(self, f_platform: np.ndarray, tau_platform: np.ndarray, dt_s: float | None = None) -> Contact | None:
         """Contact for this force (N) and torque about the hand origin (N·mm), platform frame.

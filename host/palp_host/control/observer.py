@@ -37,6 +37,7 @@ from palp_host.control.kinematics import (
     rotation_rpy,
     solve_transposed,
 )
+from palp_host.control.lowpass import FirstOrderLowPass
 
 KPA_MM2_TO_N = 1e-3  # 1 kPa · 1 mm² = 1e3 Pa · 1e-6 m² = 1e-3 N
 KG_MM_S2_TO_N = 1e-3  # 1 kg · mm/s² = 1e-3 N
@@ -299,7 +300,7 @@ class FTWrench:
         self.origin_mm = np.asarray(self.cfg.sensor_origin_mm, dtype=float)
         self.offset = np.zeros(6)  # sensor-frame tare
         self.last_sensor = np.zeros(6)
-        self._filtered: np.ndarray | None = None
+        self._filter = FirstOrderLowPass(self.cfg.filter_time_constant_s, "F/T wrench filter")
 
     def world_wrench(self, wrench_sensor, h: np.ndarray) -> np.ndarray:
         """Cartesian [f (N), τ about x, y, z (N·mm)] about the hand origin, world axes."""
@@ -321,21 +322,15 @@ class FTWrench:
         first-order, state in the sensor frame); without it, the raw wrench is used.
         """
         w = np.asarray(wrench_sensor, dtype=float)
-        tau = self.cfg.filter_time_constant_s
-        if dt_s is not None and tau > 0.0:
-            if self._filtered is None:
-                self._filtered = w.copy()
-            else:
-                a = math.exp(-dt_s / tau)
-                self._filtered = a * self._filtered + (1.0 - a) * w
-            w = self._filtered
+        if dt_s is not None:
+            w = self._filter.update(w, dt_s)
         wc = self.world_wrench(w, h)
         w_ext = np.concatenate((wc[:3], cartesian_to_generalised_torque(wc[3:], h)))
         F_e = -solve_transposed(J, w_ext)
         return F_e, w_ext
 
     def reset(self) -> None:
-        self._filtered = None
+        self._filter.reset()
 
     def tare(self) -> np.ndarray:
         """Zero the sensor at the last reading (nobody touching); returns the sensor-frame offset."""
